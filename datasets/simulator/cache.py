@@ -10,7 +10,6 @@ from __future__ import annotations
 import fcntl
 from pathlib import Path
 
-from dynbench.datasets.simulator.generate import simulate
 from dynbench.datasets.simulator.version import GENERATOR_VERSION
 
 #: The encoding of cached sequences: the benchmark's own PCD folders, which every method reads.
@@ -27,8 +26,6 @@ def cache_path(cache_dir: str | Path, preset: str, seed: int = 0, scale: str = "
 
 def ensure_cached(cache_dir: str | Path, preset: str, seed: int = 0, scale: str = "default") -> Path:
     """The cached sequence folder, generating and writing it first if it is missing."""
-    from dynbench.datasets.io import write_sequence
-
     target = cache_path(cache_dir, preset, seed, scale)
     if target.is_dir():
         return target
@@ -36,6 +33,11 @@ def ensure_cached(cache_dir: str | Path, preset: str, seed: int = 0, scale: str 
     with open(target.parent / f".{target.name}.lock", "w") as lock:
         fcntl.flock(lock, fcntl.LOCK_EX)  # released when the file closes
         if not target.is_dir():  # another process may have finished it while we waited
+            # Only generating needs the simulator (and, through its ray caster, open3d): a cache
+            # hit, every batch after the first, is a stat.
+            from dynbench.datasets.io import write_sequence
+            from dynbench.datasets.simulator.generate import simulate
+
             sim = simulate(preset, seed, scale)
             write_sequence(sim.sequence, target, encoding=CACHE_ENCODING, pcd_data="binary")
     return target

@@ -13,7 +13,6 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
-from scipy.spatial import cKDTree
 
 from dynbench.harness.evaluation import EvalInputs
 
@@ -21,6 +20,9 @@ from dynbench.harness.evaluation import EvalInputs
 def distances_to_nearest(points: np.ndarray, targets: np.ndarray) -> np.ndarray:
     if len(points) == 0 or len(targets) == 0:
         return np.empty(0, dtype=np.float64)
+    # Imported here, not with the plugin: every CLI start loads the plugins, few commands score.
+    from scipy.spatial import cKDTree
+
     distances, _ = cKDTree(np.asarray(targets, dtype=np.float64)).query(
         np.asarray(points, dtype=np.float64), k=1, workers=-1
     )
