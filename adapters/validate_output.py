@@ -86,11 +86,11 @@ def check_cleaned_map(path: Path, inputs: StagedInputs) -> list[str]:
 
     points = read_pcd_xyz(path)  # raises InputError naming the file: not a PCD, truncated, ...
     problems = []
-    finite = np.isfinite(points).all(axis=1) if len(points) else np.zeros(0, bool)
-    bad = len(points) - int(np.count_nonzero(finite))
-    if bad:
+    if not np.isfinite(points).all():  # rows are counted (and dropped) only when some are bad
+        finite = np.isfinite(points).all(axis=1)
+        bad = len(points) - int(np.count_nonzero(finite))
         problems.append(f"{path.name}: {bad} of {len(points)} points have NaN or infinite coordinates")
-    points = points[finite]
+        points = points[finite]
     if len(points):
         far = far_from_inputs(points, inputs.xyz(), INVENTED_POINT_DISTANCE_M)
         if far:

@@ -179,7 +179,9 @@ def _read_labels_file(path: Path, num_points: int, gt_path: Path) -> tuple[np.nd
 
 
 def _check_finite(xyz: np.ndarray, path: Path) -> None:
-    bad = np.count_nonzero(~np.isfinite(xyz).all(axis=1)) if len(xyz) else 0
+    if np.isfinite(xyz).all():  # the usual case, several times faster than counting rows
+        return
+    bad = np.count_nonzero(~np.isfinite(xyz).all(axis=1))
     if bad:
         raise InputError(f"has {bad} points with NaN or infinite coordinates", path)
 

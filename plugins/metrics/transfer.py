@@ -55,6 +55,14 @@ def _cell_keys(xyz: np.ndarray, origin: np.ndarray, cell_m: float) -> np.ndarray
     return keys
 
 
+def _column_bounds(xyz: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Per-axis minimum and maximum as float64. One reduction per column: numpy's ``min(axis=0)``
+    of an (N, 3) array walks it three values at a time and is about eight times slower."""
+    low = np.array([xyz[:, axis].min() for axis in range(3)], dtype=np.float64)
+    high = np.array([xyz[:, axis].max() for axis in range(3)], dtype=np.float64)
+    return low, high
+
+
 def _shares_cell_with_output(gt_xyz: np.ndarray, output_xyz: np.ndarray, within_m: float) -> np.ndarray:
     """True for ground-truth points that share a cube of diagonal ``within_m`` with an output point.
 
@@ -63,8 +71,10 @@ def _shares_cell_with_output(gt_xyz: np.ndarray, output_xyz: np.ndarray, within_
     cell_m = within_m / np.sqrt(3.0)
     if cell_m <= 0:
         return np.zeros(len(gt_xyz), dtype=bool)
-    origin = np.minimum(gt_xyz.min(axis=0), output_xyz.min(axis=0)).astype(np.float64)
-    extent = np.maximum(gt_xyz.max(axis=0), output_xyz.max(axis=0)).astype(np.float64) - origin
+    gt_low, gt_high = _column_bounds(gt_xyz)
+    output_low, output_high = _column_bounds(output_xyz)
+    origin = np.minimum(gt_low, output_low)
+    extent = np.maximum(gt_high, output_high) - origin
     if np.any(extent / cell_m >= 2**_AXIS_BITS - 1):
         return np.zeros(len(gt_xyz), dtype=bool)  # too large for packed keys: let the tree decide
     output_keys = np.sort(_cell_keys(output_xyz, origin, cell_m))
