@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from dynbench.plugins.metrics.transfer import removed_by_cleaned_map
+from dynbench.plugins.metrics.transfer import removed_by_cleaned_map, transfer_cell_index
 
 THRESHOLD = np.float32(0.05)
 
@@ -76,3 +76,35 @@ def test_empty_output_removes_everything_and_empty_gt_gives_empty():
     gt = np.zeros((4, 3), np.float32)
     assert removed_by_cleaned_map(gt, np.empty((0, 3), np.float32), 0.05).tolist() == [True] * 4
     assert removed_by_cleaned_map(np.empty((0, 3), np.float32), gt, 0.05).shape == (0,)
+
+
+@pytest.mark.parametrize("seed", [3, 4])
+def test_a_prebuilt_cell_index_of_either_cloud_gives_the_same_answer(seed):
+    # Ground truth and output overlap only in part: output points below, above and far outside
+    # the indexed cloud's grid (which starts at that cloud's own corner) must not confuse it.
+    rng = np.random.default_rng(seed)
+    gt = (rng.random((4000, 3)) * [4.0, 4.0, 1.0]).astype(np.float32)
+    near = gt[rng.choice(len(gt), 2000, replace=False)] + (rng.normal(size=(2000, 3)) * 0.03).astype(np.float32)
+    outside = (rng.random((300, 3)) * [8.0, 8.0, 2.0] - [2.0, 2.0, 0.5]).astype(np.float32)
+    far = np.array([[-5e4, 0, 0], [0, 7e4, 0], [3e5, -3e5, 1e3]], np.float32)
+    out = np.concatenate([near, outside, far])
+    expected = brute_force_removed(gt, out, 0.05)
+    assert 0 < expected.sum() < len(gt)
+    for kwargs in ({}, {"gt_cells": transfer_cell_index(gt, 0.05)}, {"output_cells": transfer_cell_index(out, 0.05)}):
+        np.testing.assert_array_equal(removed_by_cleaned_map(gt, out, 0.05, **kwargs), expected)
+
+
+def test_a_cell_index_of_a_cloud_too_large_for_packed_keys_leaves_it_to_the_tree():
+    gt = np.array([[0, 0, 0], [1e5, 0, 0], [2e5, 0.01, 0]], np.float32)  # 2e5 m / 2.9 cm > 2^21 cubes
+    out = np.array([[0.01, 0, 0], [2e5, 0, 0]], np.float32)
+    index = transfer_cell_index(gt, 0.05)
+    assert not index.usable
+    assert removed_by_cleaned_map(gt, out, 0.05, gt_cells=index).tolist() == [False, True, False]
+
+
+def test_a_cell_index_of_another_cloud_or_distance_is_refused():
+    gt = np.zeros((4, 3), np.float32)
+    with pytest.raises(ValueError, match="another cloud or distance"):
+        removed_by_cleaned_map(gt, gt, 0.05, gt_cells=transfer_cell_index(gt, 0.1))
+    with pytest.raises(ValueError, match="another cloud or distance"):
+        removed_by_cleaned_map(gt, gt, 0.05, output_cells=transfer_cell_index(gt[:2], 0.05))

@@ -40,8 +40,12 @@ def float32_distance(gt_point: np.ndarray, candidates: np.ndarray) -> np.ndarray
 _AXIS_BITS = 21
 
 
-def _cell_keys(xyz: np.ndarray, origin: np.ndarray, cell_m: float) -> np.ndarray:
-    """One int64 per point naming its cube; in-place float64 work, one column at a time."""
+def _cell_keys(xyz: np.ndarray, origin: np.ndarray, cell_m: float, inside: np.ndarray | None = None) -> np.ndarray:
+    """One int64 per point naming its cube; in-place float64 work, one column at a time.
+
+    With ``inside`` (a bool array, all True on entry), points whose cube lies outside the packed
+    range are marked False there; their keys are meaningless.
+    """
     keys = np.zeros(len(xyz), dtype=np.int64)
     column = np.empty(len(xyz), dtype=np.float64)
     index = np.empty(len(xyz), dtype=np.int64)
@@ -49,6 +53,9 @@ def _cell_keys(xyz: np.ndarray, origin: np.ndarray, cell_m: float) -> np.ndarray
         np.subtract(xyz[:, axis], origin[axis], out=column)
         column *= 1.0 / cell_m
         np.floor(column, out=column)
+        if inside is not None:
+            inside &= (column >= 0) & (column < 2**_AXIS_BITS)
+            np.clip(column, 0, 2**_AXIS_BITS - 1, out=column)  # no overflow in the cast below
         index[...] = column
         index <<= _AXIS_BITS * (2 - axis)
         keys |= index
@@ -63,38 +70,99 @@ def _column_bounds(xyz: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return low, high
 
 
-def _shares_cell_with_output(gt_xyz: np.ndarray, output_xyz: np.ndarray, within_m: float) -> np.ndarray:
-    """True for ground-truth points that share a cube of diagonal ``within_m`` with an output point.
+def transfer_cell_m(distance_m: float) -> float:
+    """The side of the cubes whose points are surely within ``distance_m`` of each other (in
+    float32 too): the diagonal is the float32 threshold less twice the rounding band."""
+    return (float(np.float32(distance_m)) - 2 * BORDER_M) / np.sqrt(3.0)
 
-    Such a point is surely within ``within_m`` of the output. False means "not decided here".
+
+class CellIndex:
+    """The cubes of side ``cell_m`` one point cloud occupies, for the cell test against others.
+
+    The grid starts at this cloud's own low corner, so the index depends on this cloud alone and
+    is built once for a cloud that many others are tested against (a sequence's ground truth,
+    the inputs of a method run). Another cloud's points outside the grid's range share no cube
+    with this one. ``usable`` is False when the cloud is too large for packed keys (or the cube
+    has no size): then nothing is decided by cubes and the tree decides everything.
     """
-    cell_m = within_m / np.sqrt(3.0)
-    if cell_m <= 0:
-        return np.zeros(len(gt_xyz), dtype=bool)
-    gt_low, gt_high = _column_bounds(gt_xyz)
-    output_low, output_high = _column_bounds(output_xyz)
-    origin = np.minimum(gt_low, output_low)
-    extent = np.maximum(gt_high, output_high) - origin
-    if np.any(extent / cell_m >= 2**_AXIS_BITS - 1):
-        return np.zeros(len(gt_xyz), dtype=bool)  # too large for packed keys: let the tree decide
-    output_keys = np.sort(_cell_keys(output_xyz, origin, cell_m))
-    gt_keys = _cell_keys(gt_xyz, origin, cell_m)
-    # Searching sorted needles walks the sorted output keys forward: cache friendly, ~10x faster.
-    order = np.argsort(gt_keys)
-    sorted_gt_keys = gt_keys[order]
-    position = np.minimum(np.searchsorted(output_keys, sorted_gt_keys), len(output_keys) - 1)
-    shares = np.empty(len(gt_xyz), dtype=bool)
-    shares[order] = output_keys[position] == sorted_gt_keys
-    return shares
+
+    def __init__(self, xyz: np.ndarray, cell_m: float) -> None:
+        self.cell_m = float(cell_m)
+        self.size = len(xyz)
+        self.usable = False
+        if self.cell_m <= 0 or self.size == 0:
+            return
+        low, high = _column_bounds(xyz)
+        if np.any((high - low) / self.cell_m >= 2**_AXIS_BITS - 1):
+            return
+        self.origin = low
+        keys = _cell_keys(xyz, low, self.cell_m)
+        self.order = np.argsort(keys)
+        self.sorted_keys = keys[self.order]
+        self.usable = True
+
+    def _keys_inside(self, xyz: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The keys of the points of ``xyz`` inside the grid, and which points those are."""
+        inside = np.ones(len(xyz), dtype=bool)
+        keys = _cell_keys(xyz, self.origin, self.cell_m, inside)
+        return keys[inside], inside
+
+    def occupied_by(self, other_xyz: np.ndarray) -> np.ndarray:
+        """For each point of this cloud, whether a point of ``other_xyz`` shares its cube."""
+        shares = np.zeros(self.size, dtype=bool)
+        if not self.usable or len(other_xyz) == 0:
+            return shares
+        other_keys = np.sort(self._keys_inside(other_xyz)[0])
+        if len(other_keys) == 0:
+            return shares
+        # Searching sorted needles walks the sorted haystack forward: cache friendly, ~10x faster.
+        position = np.minimum(np.searchsorted(other_keys, self.sorted_keys), len(other_keys) - 1)
+        shares[self.order] = other_keys[position] == self.sorted_keys
+        return shares
+
+    def shared_by(self, other_xyz: np.ndarray) -> np.ndarray:
+        """For each point of ``other_xyz``, whether it shares a cube with a point of this cloud."""
+        shares = np.zeros(len(other_xyz), dtype=bool)
+        if not self.usable or len(other_xyz) == 0:
+            return shares
+        keys, inside = self._keys_inside(other_xyz)
+        rows = np.flatnonzero(inside)
+        order = np.argsort(keys)
+        sorted_keys = keys[order]
+        position = np.minimum(np.searchsorted(self.sorted_keys, sorted_keys), self.size - 1)
+        shares[rows[order]] = self.sorted_keys[position] == sorted_keys
+        return shares
 
 
-def removed_by_cleaned_map(gt_xyz: np.ndarray, output_xyz: np.ndarray, distance_m: float) -> np.ndarray:
+def transfer_cell_index(xyz: np.ndarray, distance_m: float) -> CellIndex:
+    """The cell index of ``xyz`` that :func:`removed_by_cleaned_map` uses at ``distance_m``."""
+    return CellIndex(xyz, transfer_cell_m(distance_m))
+
+
+def _checked_index(index: CellIndex, xyz: np.ndarray, distance_m: float, what: str) -> CellIndex:
+    if index.size != len(xyz) or index.cell_m != transfer_cell_m(distance_m):
+        raise ValueError(f"{what} was built for another cloud or distance")
+    return index
+
+
+def removed_by_cleaned_map(
+    gt_xyz: np.ndarray,
+    output_xyz: np.ndarray,
+    distance_m: float,
+    *,
+    gt_cells: CellIndex | None = None,
+    output_cells: CellIndex | None = None,
+) -> np.ndarray:
     """For each ground-truth point, True where the cleaned map no longer has it (predicted dynamic).
 
     A point is kept when some output point lies within ``distance_m`` (inclusive, compared as the
     float32 ``sqrtf`` of the float32 squared distance, exactly as the published tool). An empty
     output keeps nothing: every point is removed. (The published tool leaves labels untouched when
     its search fails on an empty cloud; we treat "nothing kept" as what it means.)
+
+    ``gt_cells`` or ``output_cells`` (from :func:`transfer_cell_index` at the same distance) is the
+    cell index of a cloud that is tested again and again, built once; without either, one is
+    built for the ground truth. The result is the same whichever is given.
     """
     num_gt = len(gt_xyz)
     if len(output_xyz) == 0:
@@ -105,7 +173,13 @@ def removed_by_cleaned_map(gt_xyz: np.ndarray, output_xyz: np.ndarray, distance_
     threshold64 = float(threshold)
 
     removed = np.zeros(num_gt, dtype=bool)
-    pending = np.flatnonzero(~_shares_cell_with_output(gt_xyz, output_xyz, threshold64 - 2 * BORDER_M))
+    if output_cells is not None:
+        shares = _checked_index(output_cells, output_xyz, distance_m, "output_cells").shared_by(gt_xyz)
+    else:
+        if gt_cells is None:
+            gt_cells = transfer_cell_index(gt_xyz, distance_m)
+        shares = _checked_index(gt_cells, gt_xyz, distance_m, "gt_cells").occupied_by(output_xyz)
+    pending = np.flatnonzero(~shares)
     if len(pending) == 0:
         return removed
     # Sliding-midpoint splits (balanced_tree=False) build much faster than median splits.
