@@ -20,6 +20,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -43,18 +44,32 @@ class StagedInputs:
 
     seq_dir: Path
     num_points: int
-    _xyz: np.ndarray | None = None
+    _cloud: Any = None  # datasets.array_cache.CachedCloud, once read
 
     @classmethod
     def of(cls, seq_dir: Path) -> "StagedInputs":
         return cls(Path(seq_dir), count_points(Path(seq_dir)))
 
-    def xyz(self) -> np.ndarray:
-        if self._xyz is None:
-            from dynbench.datasets.io import read_scan_points
+    def _points(self):
+        if self._cloud is None:
+            from dynbench.datasets import array_cache
 
-            self._xyz = read_scan_points(self.seq_dir)[0]
-        return self._xyz
+            # Staged scans are hard links to the sequence's: every run on it finds them read.
+            self._cloud = array_cache.scan_points(self.seq_dir)
+        return self._cloud
+
+    def xyz(self) -> np.ndarray:
+        return self._points().xyz
+
+    def cell_index(self, distance_m: float):
+        """The transfer's cell index of the input points at ``distance_m``, built once per inputs."""
+        from dynbench.plugins.metrics.transfer import transfer_cell_index
+
+        derived = self._points().derived
+        key = ("transfer_cells", float(distance_m))
+        if key not in derived:
+            derived[key] = transfer_cell_index(self.xyz(), distance_m)
+        return derived[key]
 
 
 def count_points(seq_dir: Path) -> int:
@@ -92,7 +107,8 @@ def check_cleaned_map(path: Path, inputs: StagedInputs) -> list[str]:
         problems.append(f"{path.name}: {bad} of {len(points)} points have NaN or infinite coordinates")
         points = points[finite]
     if len(points):
-        far = far_from_inputs(points, inputs.xyz(), INVENTED_POINT_DISTANCE_M)
+        far = far_from_inputs(points, inputs.xyz(), INVENTED_POINT_DISTANCE_M,
+                              input_cells=inputs.cell_index(INVENTED_POINT_DISTANCE_M))
         if far:
             problems.append(
                 f"{path.name}: {far} of {len(points)} points are farther than "
@@ -101,15 +117,17 @@ def check_cleaned_map(path: Path, inputs: StagedInputs) -> list[str]:
     return problems
 
 
-def far_from_inputs(points: np.ndarray, inputs_xyz: np.ndarray, distance_m: float) -> int:
-    """How many of ``points`` have no input point within ``distance_m``."""
+def far_from_inputs(points: np.ndarray, inputs_xyz: np.ndarray, distance_m: float, *, input_cells=None) -> int:
+    """How many of ``points`` have no input point within ``distance_m``; ``input_cells``: the
+    inputs' transfer cell index at that distance, when it is already built."""
     if len(inputs_xyz) == 0:
         return len(points)
     # The transfer of the metrics answers exactly this question with the roles swapped: which
     # of these points does the other cloud "not keep"? It settles most points with a cell test.
     from dynbench.plugins.metrics.transfer import removed_by_cleaned_map
 
-    return int(np.count_nonzero(removed_by_cleaned_map(points, inputs_xyz, distance_m)))
+    removed = removed_by_cleaned_map(points, inputs_xyz, distance_m, output_cells=input_cells)
+    return int(np.count_nonzero(removed))
 
 
 def check_labels_parquet(path: Path, num_points: int, *, need_scores: bool = False) -> list[str]:

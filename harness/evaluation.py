@@ -56,18 +56,23 @@ class EvalInputs:
     gt_labels: np.ndarray  # (N,) uint8, 0 static / 1 dynamic
     output: MethodOutput
     _predicted: dict[float, np.ndarray] = field(default_factory=dict, repr=False)
+    #: What was built over this ground truth (the transfer's cell index), shared by every
+    #: evaluation that loads the same ground truth in this process (see datasets.array_cache).
+    _gt_derived: dict = field(default_factory=dict, repr=False)
 
     @classmethod
     def load(cls, seq_dir: str | Path, output_path: str | Path) -> "EvalInputs":
-        from dynbench.datasets.io import read_ground_truth
+        """The ground truth of ``seq_dir`` (read once per process while its files stay the same)
+        and the output at ``output_path``."""
+        from dynbench.datasets import array_cache
 
         seq_dir = Path(seq_dir)
         gt_path = ground_truth_path(seq_dir)
-        gt_xyz, gt_labels = read_ground_truth(seq_dir)
-        _check_finite(gt_xyz, gt_path)
-        _check_binary(gt_labels, gt_path, "ground-truth label")
-        output = load_method_output(output_path, num_points=len(gt_labels), gt_path=gt_path)
-        return cls(seq_dir, gt_path, gt_xyz, gt_labels, output)
+        truth = array_cache.ground_truth(seq_dir)
+        _check_finite(truth.xyz, gt_path)
+        _check_binary(truth.labels, gt_path, "ground-truth label")
+        output = load_method_output(output_path, num_points=len(truth.labels), gt_path=gt_path)
+        return cls(seq_dir, gt_path, truth.xyz, truth.labels, output, _gt_derived=truth.derived)
 
     @property
     def gt_dynamic(self) -> np.ndarray:
@@ -88,9 +93,12 @@ class EvalInputs:
         key = float(transfer_distance_m)
         if key not in self._predicted:
             # The transfer algorithm lives with the built-in metrics; imported here, on first use.
-            from dynbench.plugins.metrics.transfer import removed_by_cleaned_map
+            from dynbench.plugins.metrics.transfer import removed_by_cleaned_map, transfer_cell_index
 
-            self._predicted[key] = removed_by_cleaned_map(self.gt_xyz, self.output.points, key)
+            cells = self._gt_derived.get(("transfer_cells", key))
+            if cells is None:
+                cells = self._gt_derived[("transfer_cells", key)] = transfer_cell_index(self.gt_xyz, key)
+            self._predicted[key] = removed_by_cleaned_map(self.gt_xyz, self.output.points, key, gt_cells=cells)
         return self._predicted[key]
 
 

@@ -1,0 +1,114 @@
+"""Sequence arrays kept in memory between the runs of one process (a pool or a Dask worker).
+
+A batch runs every method on one dataset before the next (``plan_batch``'s order), and every run
+reads the same ground truth (to score it) and the same scans (to validate a cleaned map against
+what the method saw). Read here, they are read once per worker and dataset instead of once per
+run, and so is what is built over them (the transfer's cell index, kept in ``derived``).
+
+An entry is keyed by the identity of every file in the folder: name, device, inode, size and
+modification time (ns). A file rewritten in place (new size or mtime) or replaced (new inode) is
+read again. A method's staged inputs are hard links to the sequence's scans, so every run's
+staged folder finds the same entry. One entry per kind is kept, since the arrays of a 17 M-point
+map take hundreds of MB: the batch's next dataset replaces the last one.
+
+The cached arrays are read-only: code that tried to change them in place would raise instead of
+silently changing the next run's ground truth.
+"""
+
+from __future__ import annotations
+
+import os
+import threading
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable
+
+import numpy as np
+
+FolderIdentity = tuple[tuple[str, int, int, int, int], ...]
+
+
+@dataclass
+class CachedCloud:
+    xyz: np.ndarray  # (N, 3) float32, read-only
+    labels: np.ndarray | None  # (N,) uint8, read-only; None for scans
+    #: What users built over these arrays, by what it was built for (e.g. a cell size). It lives
+    #: and dies with the entry, so it can never outlive the arrays it was computed from.
+    derived: dict[Any, Any] = field(default_factory=dict)
+
+
+def folder_identity(folder: Path) -> FolderIdentity:
+    """Every non-hidden file below ``folder`` by relative name and (device, inode, size, mtime)."""
+    entries = []
+    for root, dirs, names in os.walk(folder):
+        dirs[:] = sorted(d for d in dirs if not d.startswith("."))
+        for name in sorted(names):
+            if name.startswith("."):
+                continue
+            path = os.path.join(root, name)
+            stat = os.stat(path)
+            entries.append((os.path.relpath(path, folder), stat.st_dev, stat.st_ino, stat.st_size, stat.st_mtime_ns))
+    return tuple(entries)
+
+
+class _Slot:
+    """The one cached entry of one kind, and the lock that keeps two threads from both loading."""
+
+    def __init__(self) -> None:
+        self.lock = threading.Lock()
+        self.identity: FolderIdentity | None = None
+        self.value: CachedCloud | None = None
+
+    def get(self, folder: Path, load: Callable[[Path], CachedCloud]) -> CachedCloud:
+        with self.lock:
+            identity = folder_identity(folder)
+            if self.value is None or identity != self.identity:
+                self.value, self.identity = None, None  # release the old arrays before reading the new
+                value = load(folder)
+                # Identity taken again after reading: a file changed meanwhile is not cached as read.
+                if folder_identity(folder) == identity:
+                    self.value, self.identity = value, identity
+                return value
+            return self.value
+
+    def clear(self) -> None:
+        with self.lock:
+            self.value, self.identity = None, None
+
+
+_GROUND_TRUTH = _Slot()
+_SCAN_POINTS = _Slot()
+
+
+def _read_only(array: np.ndarray) -> np.ndarray:
+    array.flags.writeable = False
+    return array
+
+
+def _load_ground_truth(seq_dir: Path) -> CachedCloud:
+    from dynbench.datasets.io import read_ground_truth
+
+    xyz, labels = read_ground_truth(seq_dir)
+    return CachedCloud(_read_only(xyz), _read_only(labels))
+
+
+def _load_scan_points(seq_dir: Path) -> CachedCloud:
+    from dynbench.datasets.io import read_scan_points
+
+    return CachedCloud(_read_only(read_scan_points(seq_dir)[0]), None)
+
+
+def ground_truth(seq_dir: str | Path) -> CachedCloud:
+    """The labelled map of ``seq_dir`` (``read_ground_truth``), read once while its files stay the same."""
+    return _GROUND_TRUTH.get(Path(seq_dir), _load_ground_truth)
+
+
+def scan_points(seq_dir: str | Path) -> CachedCloud:
+    """All scan points of ``seq_dir`` (``read_scan_points``), read once while its files stay the same."""
+    return _SCAN_POINTS.get(Path(seq_dir), _load_scan_points)
+
+
+def clear() -> None:
+    """Forget every entry (the arrays go when their last user lets them go)."""
+    _GROUND_TRUTH.clear()
+    _SCAN_POINTS.clear()
