@@ -108,3 +108,17 @@ def test_a_cell_index_of_another_cloud_or_distance_is_refused():
         removed_by_cleaned_map(gt, gt, 0.05, gt_cells=transfer_cell_index(gt, 0.1))
     with pytest.raises(ValueError, match="another cloud or distance"):
         removed_by_cleaned_map(gt, gt, 0.05, output_cells=transfer_cell_index(gt[:2], 0.05))
+
+
+def test_an_index_of_many_cubes_gives_the_same_answer_as_one_of_few():
+    # Past 2^16 occupied cubes the needles are sorted before the search: a second code path.
+    rng = np.random.default_rng(5)
+    out = (rng.random((120_000, 3)) * [20.0, 20.0, 2.0]).astype(np.float32)
+    gt = np.concatenate([out[::2] + (rng.normal(size=(60_000, 3)) * 0.03).astype(np.float32),
+                         (rng.random((20_000, 3)) * [20.0, 20.0, 2.0]).astype(np.float32)])
+    many = transfer_cell_index(out, 0.05)
+    assert len(many.occupied_keys) > 1 << 16
+    few = transfer_cell_index(gt, 0.05)
+    expected = removed_by_cleaned_map(gt, out, 0.05, gt_cells=few)
+    assert 0 < expected.sum() < len(gt)
+    np.testing.assert_array_equal(removed_by_cleaned_map(gt, out, 0.05, output_cells=many), expected)

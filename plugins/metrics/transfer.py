@@ -40,6 +40,10 @@ def float32_distance(gt_point: np.ndarray, candidates: np.ndarray) -> np.ndarray
 _AXIS_BITS = 21
 
 
+#: Up to this many sorted keys (512 KiB) are searched without sorting the needles first.
+_CACHE_RESIDENT_KEYS = 1 << 16
+
+
 def _cell_keys(xyz: np.ndarray, origin: np.ndarray, cell_m: float, inside: np.ndarray | None = None) -> np.ndarray:
     """One int64 per point naming its cube; in-place float64 work, one column at a time.
 
@@ -99,6 +103,9 @@ class CellIndex:
         keys = _cell_keys(xyz, low, self.cell_m)
         self.order = np.argsort(keys)
         self.sorted_keys = keys[self.order]
+        first = np.ones(self.size, dtype=bool)
+        np.not_equal(self.sorted_keys[1:], self.sorted_keys[:-1], out=first[1:])
+        self.occupied_keys = self.sorted_keys[first]  # each occupied cube once
         self.usable = True
 
     def _keys_inside(self, xyz: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -126,11 +133,17 @@ class CellIndex:
         if not self.usable or len(other_xyz) == 0:
             return shares
         keys, inside = self._keys_inside(other_xyz)
+        occupied = self.occupied_keys
+        if len(occupied) <= _CACHE_RESIDENT_KEYS:
+            # Few cubes (coarse ones): the haystack stays in cache, sorting the needles costs more.
+            position = np.minimum(np.searchsorted(occupied, keys), len(occupied) - 1)
+            shares[inside] = occupied[position] == keys
+            return shares
         rows = np.flatnonzero(inside)
         order = np.argsort(keys)
         sorted_keys = keys[order]
-        position = np.minimum(np.searchsorted(self.sorted_keys, sorted_keys), self.size - 1)
-        shares[rows[order]] = self.sorted_keys[position] == sorted_keys
+        position = np.minimum(np.searchsorted(occupied, sorted_keys), len(occupied) - 1)
+        shares[rows[order]] = occupied[position] == sorted_keys
         return shares
 
 
