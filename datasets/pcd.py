@@ -41,9 +41,9 @@ from pydantic import ValidationError
 from pypcd4 import Encoding, MetaData
 from pypcd4.pypcd4 import NUMPY_TYPE_TO_PCD_TYPE, PCD_TYPE_TO_NUMPY_TYPE
 
+from dynbench.datasets.pcd_encodings import PCD_ENCODINGS
 from dynbench.harness.errors import InputError
 
-PCD_ENCODINGS: tuple[str, ...] = ("ascii", "binary", "binary_compressed")
 IDENTITY_VIEWPOINT = np.array([0, 0, 0, 1, 0, 0, 0], np.float64)
 
 #: A header longer than this is not a PCD header (PCL's own headers are ~200 bytes).

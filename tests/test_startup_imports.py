@@ -1,6 +1,7 @@
 """What a CLI start and a pool worker's warm-up import: not open3d (only generating a simulated
-sequence needs it) and, in the CLI, not scipy (only scoring does). Each costs a batch a few tenths
-of a second of start-up before the first run can begin, and every other command pays it too."""
+sequence needs it) and, in the CLI, not scipy (only scoring does) nor the PCD reader and pyarrow
+(only reading sequences does). Each costs a batch a few tenths of a second of start-up before the
+first run can begin, and every other command pays it too."""
 
 from __future__ import annotations
 
@@ -21,10 +22,10 @@ def imported_after(code: str, env_cache: str) -> set[str]:
     return set(json.loads(proc.stdout.splitlines()[-1]))
 
 
-def test_the_cli_starts_without_open3d_or_scipy(tmp_path):
+def test_the_cli_starts_without_open3d_scipy_or_the_pcd_reader(tmp_path):
     modules = imported_after("from dynbench.harness.cli import build_cli\nbuild_cli()", str(tmp_path))
     assert "dynbench" in modules
-    assert not modules & set(HEAVY)
+    assert not modules & {*HEAVY, "pypcd4", "pyarrow"}
 
 
 def test_a_cached_simulated_sequence_is_found_without_the_simulator(tmp_path):

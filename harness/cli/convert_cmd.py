@@ -6,7 +6,7 @@ from pathlib import Path
 
 import click
 
-from dynbench.datasets.pcd import PCD_ENCODINGS
+from dynbench.datasets.pcd_encodings import PCD_ENCODINGS
 
 
 @click.command("convert")
