@@ -380,9 +380,10 @@ def run_batch(
                     run.state, run.reason = "cancelled", "the batch was interrupted before it finished"
             for claim in claims.values():
                 claim.release()
-    t_compact = time.perf_counter()
-    store.compact()
-    summary = BatchSummary(list(runs), time.perf_counter() - started, described, interrupted,
-                           time.perf_counter() - t_compact)
+            executor.finish()  # the workers exit while the tables are compacted
+        t_compact = time.perf_counter()
+        store.compact()
+        compact_s = time.perf_counter() - t_compact
+    summary = BatchSummary(list(runs), time.perf_counter() - started, described, interrupted, compact_s)
     summary.counts["slots"] = slots
     return summary

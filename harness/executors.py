@@ -228,9 +228,11 @@ def _pool_worker_init(parent_pid: int) -> None:
 
 
 def warm_up() -> None:
-    """Import the scoring path and load the plugins once per worker, not inside the first run."""
+    """Import the staging and scoring paths and load the plugins once per worker, not inside the
+    first run (which would otherwise take a quarter of a second longer than the others)."""
     try:
         import dynbench.adapters.run  # noqa: F401
+        import dynbench.datasets.io  # noqa: F401 - reading and staging sequences: PCD, Parquet
         import dynbench.harness.evaluation  # noqa: F401
         import dynbench.plugins.metrics.transfer  # noqa: F401
         from dynbench.harness.registry import get_registry
@@ -241,7 +243,12 @@ def warm_up() -> None:
 
 
 class LocalExecutor:
-    """``jobs`` runs at once in worker processes of this machine."""
+    """``jobs`` runs at once in worker processes of this machine.
+
+    An executor is used as a context manager; :meth:`start` may come earlier (entering a started
+    executor is a no-op; leaving it shuts it down), so its workers start up while the caller is
+    still planning. :meth:`finish` lets them exit while the caller does its last work.
+    """
 
     kind = "local"
     keeps_work_dirs = True
@@ -250,6 +257,7 @@ class LocalExecutor:
         self.jobs = max(1, int(jobs))
         self._pool = None
         self._futures: dict[Any, RunTask] = {}
+        self._exiting: list | None = None  # the worker processes told to exit (finish)
 
     @property
     def slots(self) -> int:
@@ -258,17 +266,26 @@ class LocalExecutor:
     def describe(self) -> str:
         return f"local pool, {self.jobs} worker{'s' if self.jobs > 1 else ''}"
 
-    def __enter__(self) -> "LocalExecutor":
+    def start(self) -> "LocalExecutor":
+        """Start every worker now: each takes about a second to import and load the plugins."""
         import multiprocessing
         from concurrent.futures import ProcessPoolExecutor
 
+        if self._pool is not None:
+            return self
         self._pool = ProcessPoolExecutor(
             max_workers=self.jobs,
             mp_context=multiprocessing.get_context("spawn"),
             initializer=_pool_worker_init,
             initargs=(os.getpid(),),
         )
+        # The pool starts a worker for a task that finds none idle: one no-op each starts them all.
+        for _ in range(self.jobs):
+            self._pool.submit(os.getpid)
         return self
+
+    def __enter__(self) -> "LocalExecutor":
+        return self.start()
 
     def submit(self, task: RunTask) -> None:
         self._futures[self._pool.submit(execute_task, task)] = task
@@ -301,10 +318,19 @@ class LocalExecutor:
             process.join(timeout=5)
         self._pool = None
 
+    def finish(self) -> None:
+        """No more tasks: the workers exit once theirs are done; :meth:`__exit__` waits for them."""
+        if self._pool is not None and self._exiting is None:
+            self._exiting = list(getattr(self._pool, "_processes", {}).values())
+            self._pool.shutdown(wait=False)
+
     def __exit__(self, *exc) -> None:
         if self._pool is not None:
             self._pool.shutdown(wait=True)
+            for process in self._exiting or ():  # shutdown() after finish() no longer waits for them
+                process.join()
             self._pool = None
+        self._exiting = None
 
 
 # -- Dask distributed ------------------------------------------------------------------------------
@@ -336,11 +362,19 @@ class DaskExecutor:
         workers = len(self.client.nthreads()) if self.client else 0
         return f"dask scheduler {self.address}, {workers} workers, {self.slots} threads"
 
-    def __enter__(self) -> "DaskExecutor":
+    def start(self) -> "DaskExecutor":
+        """Connect to the scheduler now (entering a started executor is a no-op)."""
         from distributed import Client
 
-        self.client = Client(self.address, timeout=self.connect_timeout_s, set_as_default=False)
+        if self.client is None:
+            self.client = Client(self.address, timeout=self.connect_timeout_s, set_as_default=False)
         return self
+
+    def __enter__(self) -> "DaskExecutor":
+        return self.start()
+
+    def finish(self) -> None:
+        """No more tasks (the client is closed on exit)."""
 
     def submit(self, task: RunTask) -> None:
         import uuid

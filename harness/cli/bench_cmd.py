@@ -67,12 +67,13 @@ def command(methods, datasets, preset, jobs, scheduler, results_dir, rerun, time
     echo_err = (lambda text: None) if quiet else (lambda text: click.echo(text, err=True))
     registry = get_registry()
     store = ResultsStore(results_dir)
-    runs = plan_batch(registry, store, methods or None, datasets or None, preset=preset, rerun=rerun,
-                      on_dataset=lambda name, path: echo_err(f"dataset {name}: {path}"))
-    executor = make_executor(jobs, scheduler)
-    pending = sum(1 for r in runs if r.state == "pending")
-    progress = Progress(pending, 1, quiet=quiet)
-    summary = run_batch(runs, store, executor, progress=progress, timeout_s=timeout, rerun=rerun)
+    # The workers start up (about a second each) while the matrix is planned and its inputs hashed.
+    with make_executor(jobs, scheduler).start() as executor:
+        runs = plan_batch(registry, store, methods or None, datasets or None, preset=preset, rerun=rerun,
+                          on_dataset=lambda name, path: echo_err(f"dataset {name}: {path}"))
+        pending = sum(1 for r in runs if r.state == "pending")
+        progress = Progress(pending, 1, quiet=quiet)
+        summary = run_batch(runs, store, executor, progress=progress, timeout_s=timeout, rerun=rerun)
     if as_json:
         click.echo(json.dumps(summary.as_dict(), indent=2))
     else:
