@@ -51,6 +51,24 @@ def test_make_writes_each_format(cli, tmp_path, fmt, marker):
         assert set(seq.point_annotations) >= {"actor_id", "moving_now"}
 
 
+def test_make_duration_takes_consecutive_sweeps(cli, tmp_path):
+    """--frames 4 --duration 0.3: four sweeps 0.1 s apart, as a 10 Hz sensor takes them."""
+    out = tmp_path / "excerpt"
+    result = CliRunner().invoke(cli, ["datasets", "make", "semi-indoor", "--out", str(out), "--frames", "4",
+                                      "--duration", "0.3", "--quiet"])
+    assert result.exit_code == 0, result.output
+    seq = read_sequence(out)
+    assert np.allclose(np.diff(seq.timestamps), 0.1)
+    assert seq.metadata["duration_s"] == pytest.approx(0.3)
+    whole = CliRunner().invoke(cli, ["datasets", "make", "semi-indoor", "--out", str(tmp_path / "s"), "--frames", "4", "--quiet"])
+    assert whole.exit_code == 0, whole.output
+    spread = read_sequence(tmp_path / "s")  # the default: the preset's whole 14 s
+    assert np.allclose(np.diff(spread.timestamps), 14.0 / 3) and "duration_s" not in spread.metadata
+    too_long = CliRunner().invoke(cli, ["datasets", "make", "semi-indoor", "--out", str(tmp_path / "t"),
+                                        "--frames", "2", "--duration", "20"])
+    assert too_long.exit_code == 1 and "duration must be in [0, 14]" in too_long.output
+
+
 def test_make_refuses_to_overwrite_and_names_unknown_presets(cli, tmp_path):
     out = tmp_path / "s"
     assert CliRunner().invoke(cli, ["datasets", "make", "semi-indoor", "--out", str(out), "--frames", "1", "--quiet"]).exit_code == 0

@@ -33,11 +33,17 @@ def build_scene(preset: str | Preset, seed: int = 0) -> Scene:
     return p.build(_rng(seed, p.name, 0))
 
 
-def sweep_times(preset: Preset, scale: str, frames: int | None) -> np.ndarray:
+def sweep_times(preset: Preset, scale: str, frames: int | None, duration_s: float | None = None) -> np.ndarray:
+    """Scene time of each sweep: ``frames`` sweeps spread evenly over the first ``duration_s``
+    seconds (default: the preset's whole span). ``frames=30, duration_s=2.9`` is 30 consecutive
+    sweeps at 10 Hz, like a 30-frame excerpt of a real drive."""
     n = frames if frames is not None else preset.sampling(scale).frames
     if n < 1:
         raise ValueError("frames must be at least 1")
-    return np.linspace(0.0, DURATION_S, n) if n > 1 else np.zeros(1)
+    span = DURATION_S if duration_s is None else float(duration_s)
+    if not 0.0 <= span <= DURATION_S:
+        raise ValueError(f"duration must be in [0, {DURATION_S:g}] s, got {duration_s}")
+    return np.linspace(0.0, span, n) if n > 1 else np.zeros(1)
 
 
 @dataclass
@@ -64,13 +70,14 @@ def simulate(
     frames: int | None = None,
     pose_noise_profile: str = "none",
     progress: Callable[[int], None] | None = None,
+    duration_s: float | None = None,
 ) -> Simulation:
     """Generate a preset's sequence; ``progress(n)`` is called after each of the ``n`` frames."""
     p = get_preset(preset)
     sampling = p.sampling(scale)
     noise_profile = pose_noise.PROFILES[pose_noise_profile]
     scene = build_scene(p, seed)
-    times = sweep_times(p, scale, frames)
+    times = sweep_times(p, scale, frames, duration_s)
     caster = SceneCaster(scene.static)
     t0, t1 = float(times[0]), float(times[-1])
     dynamic_actor = np.array([a.path.moves_ever(t0, t1) for a in scene.actors], dtype=bool)
@@ -148,10 +155,12 @@ def simulate(
             "dynamic_definition": "1 = the point hits an actor that moves at some time during the sequence",
         },
     )
+    if duration_s is not None:  # only then: the default sequences' metadata stays as it was
+        seq.metadata["duration_s"] = float(duration_s)
     return Simulation(seq, scene, p, times, np.array(sweeps), mounts, true_sensor, true_vehicle, beams_all, below_all, mats_all)
 
 
 def generate_sequence(preset: str, seed: int = 0, scale: str = "default", frames: int | None = None,
-                      pose_noise_profile: str = "none") -> Sequence:
+                      pose_noise_profile: str = "none", duration_s: float | None = None) -> Sequence:
     """The in-memory :class:`Sequence` of a preset (see :func:`simulate` for the details)."""
-    return simulate(preset, seed, scale, frames, pose_noise_profile).sequence
+    return simulate(preset, seed, scale, frames, pose_noise_profile, duration_s=duration_s).sequence

@@ -59,12 +59,15 @@ def list_command(as_json: bool) -> None:
 @click.option("--frames", type=click.IntRange(min=1), default=None, help="Sweeps per sensor (default: the scale's).")
 @click.option("--scale", type=click.Choice(["default", "full"]), default="default", show_default=True,
               help="default: small and fast; full: KITTI-00-sized (141 sweeps, real azimuth step).")
+@click.option("--duration", "duration_s", type=click.FloatRange(min=0.0), default=None,
+              help="Scene time (s) the sweeps span, from the start (default: the preset's 14 s); "
+                   "--frames 30 --duration 2.9 is 30 consecutive sweeps at 10 Hz.")
 @click.option("--format", "fmt", type=click.Choice(FORMATS), default="pcd", show_default=True)
 @click.option("--pose-noise", type=click.Choice(["none", "slam"]), default="none", show_default=True,
               help="slam: report poses with SLAM-like drift and jitter.")
 @click.option("--overwrite", is_flag=True, help="Replace an existing output folder.")
 @click.option("--quiet", is_flag=True, help="No progress bar.")
-def make_command(preset, out_dir, seed, frames, scale, fmt, pose_noise, overwrite, quiet) -> None:
+def make_command(preset, out_dir, seed, frames, scale, duration_s, fmt, pose_noise, overwrite, quiet) -> None:
     """Generate a simulated sequence of PRESET into --out."""
     from dynbench.datasets.io import write_sequence
     from dynbench.datasets.simulator.generate import simulate, sweep_times
@@ -75,12 +78,15 @@ def make_command(preset, out_dir, seed, frames, scale, fmt, pose_noise, overwrit
         raise InputError(f"unknown preset {preset!r} (known: {', '.join(PRESETS)})")
     if out_dir.exists() and not overwrite:
         raise InputError("already exists (pass --overwrite to replace it)", out_dir)
-    total = len(sweep_times(PRESETS[preset], scale, frames))
+    try:
+        total = len(sweep_times(PRESETS[preset], scale, frames, duration_s))
+    except ValueError as err:
+        raise InputError(str(err)) from None
     if quiet:
-        sim = simulate(preset, seed, scale, frames, pose_noise)
+        sim = simulate(preset, seed, scale, frames, pose_noise, duration_s=duration_s)
     else:
         with click.progressbar(length=total, label=f"simulating {preset}", file=sys.stderr) as bar:
-            sim = simulate(preset, seed, scale, frames, pose_noise, progress=bar.update)
+            sim = simulate(preset, seed, scale, frames, pose_noise, progress=bar.update, duration_s=duration_s)
     if fmt in ("pcd", "parquet"):
         write_sequence(sim.sequence, out_dir, encoding=fmt, pcd_data="binary" if fmt == "pcd" else None, overwrite=overwrite)
     elif fmt == "semantickitti":

@@ -1,11 +1,13 @@
 """Octomap, Octomap w G and Octomap w GF on a full-scale 64-beam simulator sequence (kitti-urban,
-scale full, 30 sweeps of an HDL-64E-like sensor, ~126 k points per frame), through the harness.
+scale full, 30 consecutive sweeps at 10 Hz of an HDL-64E-like sensor, ~126 k points per frame;
+conftest.py), through the harness.
 
 Run: ``.venv/bin/pytest tests/bench/test_bench_octomap.py --benchmark-only -m slow -s``
 Prints runtime per frame (mean +- std, from the method's timings.csv), user CPU time, peak memory
 of the method process, SA/DA, and the w GF / w G ratio. Reference (the published builds on this
 2-core machine, 30-frame 64-beam sequence of ~112 k points per frame): Octomap 2.1 s/frame,
-Octomap w GF 2.0 s/frame, 0.3-0.5 GB peak memory; the target is at most half of those.
+Octomap w GF 2.0 s/frame, 0.3-0.5 GB peak memory; the targets are at most half of those times
+and at most that memory.
 The methods run in the order G, GF, G, GF so that load from other processes hits both alike.
 """
 
@@ -17,21 +19,10 @@ import numpy as np
 import pytest
 
 from dynbench.adapters.run import run_method
-from dynbench.datasets.io import write_sequence
-from dynbench.datasets.simulator.generate import generate_sequence
 from dynbench.harness.evaluation import evaluate
 from dynbench.harness.registry import get_registry
 
 PUBLISHED_S_PER_FRAME = {"octomap": 2.1, "octomap_gf": 2.0}
-
-
-@pytest.fixture(scope="module")
-def full_scale(tmp_path_factory) -> Path:
-    seq = generate_sequence("kitti-urban", scale="full", frames=30)
-    seq_dir = tmp_path_factory.mktemp("bench") / "kitti-urban-full30"
-    write_sequence(seq, seq_dir)
-    print(f"\nsequence: {seq.num_frames} frames, {seq.num_points / seq.num_frames / 1e3:.0f} k points/frame")
-    return seq_dir
 
 
 def _run(spec, seq_dir: Path, out: Path) -> dict:
@@ -50,7 +41,7 @@ def _report(method: str, result: dict, seq_dir: Path) -> None:
     print(
         f"\n{method}: runtime/frame {seconds.mean():.3f} +- {seconds.std():.3f} s over {seconds.size} frames{ratio}; "
         f"process wall {run.process.wall_s:.1f} s, user {run.process.user_s:.1f} s; "
-        f"peak memory {run.process.max_rss_bytes / 2**20:.0f} MiB; SA {scores['SA']:.2f} DA {scores['DA']:.2f}"
+        f"peak memory {run.process.max_rss_bytes / 1e9:.2f} GB (published 0.3-0.5); SA {scores['SA']:.2f} DA {scores['DA']:.2f}"
     )
 
 

@@ -1,5 +1,6 @@
 """Removert and ERASOR on a full-scale 64-beam simulator sequence (kitti-urban, --scale full,
-30 sweeps of an HDL-64E-like sensor), through the harness as a user runs them.
+30 consecutive sweeps at 10 Hz of an HDL-64E-like sensor; conftest.py), through the harness as a
+user runs them.
 
 Run: ``.venv/bin/pytest tests/bench/test_bench_removert_erasor.py --benchmark-only -m slow -s``
 Prints runtime per compared frame (mean +- std, from the method's timings.csv), wall time of the
@@ -16,19 +17,8 @@ import numpy as np
 import pytest
 
 from dynbench.adapters.run import run_method
-from dynbench.datasets.io import write_sequence
-from dynbench.datasets.simulator.generate import generate_sequence
 from dynbench.harness.evaluation import evaluate
 from dynbench.harness.registry import get_registry
-
-
-@pytest.fixture(scope="module")
-def full_scale(tmp_path_factory) -> Path:
-    seq = generate_sequence("kitti-urban", scale="full", frames=30)
-    seq_dir = tmp_path_factory.mktemp("bench") / "kitti-urban-full30"
-    write_sequence(seq, seq_dir)
-    print(f"\nsequence: {seq.num_frames} frames, {seq.num_points / seq.num_frames / 1e3:.0f} k points/frame")
-    return seq_dir
 
 
 @pytest.mark.slow

@@ -1,0 +1,28 @@
+"""The reference workload of the native-method benchmarks."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from dynbench.datasets.io import write_sequence
+from dynbench.datasets.simulator.generate import generate_sequence
+
+# The published figures the benchmarks compare with were taken on a 30-frame excerpt of a
+# 64-beam drive: 30 consecutive sweeps at 10 Hz (2.9 s), ~112 k points per frame. The same
+# number of sweeps spread over the preset's whole 14 s would be a 4.8 times longer drive per
+# frame, with that much more new space for the octree in every scan.
+REFERENCE_FRAMES = 30
+REFERENCE_DURATION_S = 2.9
+
+
+@pytest.fixture(scope="session")
+def full_scale(tmp_path_factory) -> Path:
+    """kitti-urban at full scale (HDL-64E-like, real azimuth step): 30 consecutive sweeps."""
+    seq = generate_sequence("kitti-urban", scale="full", frames=REFERENCE_FRAMES, duration_s=REFERENCE_DURATION_S)
+    seq_dir = tmp_path_factory.mktemp("bench") / "kitti-urban-full-30x10hz"
+    write_sequence(seq, seq_dir)
+    print(f"\nsequence: {seq.num_frames} consecutive frames at 10 Hz, "
+          f"{seq.num_points / seq.num_frames / 1e3:.0f} k points/frame")
+    return seq_dir
