@@ -224,3 +224,14 @@ def test_every_spec_parameter_is_read_by_its_binary(tmp_path):
                                 capture_output=True, text=True, timeout=60)
         assert result.returncode == 0, result.stderr
         assert result.stderr == "", result.stderr
+
+
+
+@pytest.mark.parametrize("method", sorted(BINARIES))
+def test_binaries_load_the_scalable_allocator(method):
+    """The octree's nodes are 16 and 64 bytes; on glibc's malloc they take 32 and 80, a third of
+    the method's peak memory. The binaries link oneTBB's malloc proxy, which replaces malloc by
+    being loaded; a linker that drops unneeded libraries would drop it silently."""
+    dynamic = subprocess.run(["readelf", "--dynamic", str(binary(method))], capture_output=True, text=True, check=True)
+    needed = [line for line in dynamic.stdout.splitlines() if "(NEEDED)" in line]
+    assert any("libtbbmalloc_proxy.so" in line for line in needed), needed

@@ -2,6 +2,10 @@
 find_package(octomap REQUIRED)
 find_package(nanoflann REQUIRED)
 find_package(OpenMP REQUIRED COMPONENTS CXX)
+# oneTBB's scalable allocator, for the binaries only: an octree is tens of millions of 16-byte
+# nodes and 64-byte child arrays, and glibc's malloc rounds those up to 32 and 80 bytes (its
+# chunk header and alignment), a third of the method's peak memory.
+find_package(TBB REQUIRED COMPONENTS tbbmalloc_proxy)
 
 add_library(dynbench_octomap_lib STATIC
   batch_update.cpp
@@ -19,6 +23,10 @@ foreach(binary dynbench_octomap dynbench_octomap_g dynbench_octomap_gf)
   string(REPLACE "dynbench_" "main_" source ${binary})
   add_executable(${binary} ${source}.cpp)
   target_link_libraries(${binary} PRIVATE dynbench_octomap_lib)
+  # The proxy replaces malloc by being loaded, not by any symbol we call: keep the linker from
+  # dropping it as unneeded.
+  target_link_libraries(${binary} PRIVATE "-Wl,--push-state,--no-as-needed" TBB::tbbmalloc_proxy
+                        "-Wl,--pop-state")
   dynbench_install_binary(${binary})
 endforeach()
 

@@ -1,5 +1,6 @@
 #include "batch_update.hpp"
 
+#include <algorithm>
 #include <array>
 
 namespace dynbench::octomap_method {
@@ -48,32 +49,78 @@ PackedKey key_of_morton(std::uint64_t code) {
   return compact3(code) | (compact3(code >> 1) << 16) | (compact3(code >> 2) << 32);
 }
 
-void radix_sort(std::vector<std::uint64_t>& values, std::vector<std::uint64_t>& scratch) {
-  if (values.size() < 2) return;
+std::uint64_t* radix_sort(std::uint64_t* values, std::uint64_t* scratch, std::size_t count) {
+  if (count < 2) return values;
   std::uint64_t all_or = 0, all_and = ~std::uint64_t{0};
-  for (const std::uint64_t v : values) {
-    all_or |= v;
-    all_and &= v;
+  for (std::size_t i = 0; i < count; ++i) {
+    all_or |= values[i];
+    all_and &= values[i];
   }
   const std::uint64_t varying = all_or ^ all_and;  // digits where every value agrees need no pass
-  scratch.resize(values.size());
   std::vector<std::size_t> counts(1u << 16);
   for (unsigned shift = 0; shift < 64; shift += 16) {
     if (((varying >> shift) & 0xffff) == 0) continue;
     std::fill(counts.begin(), counts.end(), 0);
-    for (const std::uint64_t v : values) ++counts[(v >> shift) & 0xffff];
+    for (std::size_t i = 0; i < count; ++i) ++counts[(values[i] >> shift) & 0xffff];
     std::size_t total = 0;
     for (std::size_t& c : counts) {
       const std::size_t here = c;
       c = total;
       total += here;
     }
-    for (const std::uint64_t v : values) scratch[counts[(v >> shift) & 0xffff]++] = v;
-    values.swap(scratch);
+    for (std::size_t i = 0; i < count; ++i) scratch[counts[(values[i] >> shift) & 0xffff]++] = values[i];
+    std::swap(values, scratch);
   }
+  return values;
 }
 
+void radix_sort(std::vector<std::uint64_t>& values, std::vector<std::uint64_t>& scratch) {
+  scratch.resize(values.size());
+  if (radix_sort(values.data(), scratch.data(), values.size()) != values.data()) values.swap(scratch);
+}
+
+namespace {
+
+// The ascending merge of a few sorted runs (one per thread and kind of update: a linear scan
+// of their heads beats a heap at this size).
+class MergedRuns {
+ public:
+  explicit MergedRuns(std::vector<SortedRun> runs) : runs_(std::move(runs)) {
+    runs_.erase(std::remove_if(runs_.begin(), runs_.end(), [](const SortedRun& r) { return r.begin == r.end; }),
+                runs_.end());
+    find_smallest();
+  }
+
+  bool empty() const { return runs_.empty(); }
+  std::uint64_t peek() const { return *runs_[smallest_].begin; }
+  std::uint64_t pop() {
+    SortedRun& run = runs_[smallest_];
+    const std::uint64_t value = *run.begin++;
+    if (run.begin == run.end) runs_.erase(runs_.begin() + static_cast<std::ptrdiff_t>(smallest_));
+    find_smallest();
+    return value;
+  }
+
+ private:
+  void find_smallest() {
+    smallest_ = 0;
+    for (std::size_t i = 1; i < runs_.size(); ++i) {
+      if (*runs_[i].begin < *runs_[smallest_].begin) smallest_ = i;
+    }
+  }
+
+  std::vector<SortedRun> runs_;
+  std::size_t smallest_ = 0;
+};
+
+}  // namespace
+
 UpdateCounts apply_sorted_updates(octomap::OcTree& tree, const std::vector<std::uint64_t>& updates) {
+  return apply_sorted_updates(tree, {SortedRun{updates.data(), updates.data() + updates.size()}});
+}
+
+UpdateCounts apply_sorted_updates(octomap::OcTree& tree, std::vector<SortedRun> runs) {
+  MergedRuns updates(std::move(runs));
   UpdateCounts counts;
   const float hit = tree.getProbHitLog(), miss = tree.getProbMissLog();
   const float clamp_min = tree.getClampingThresMinLog(), clamp_max = tree.getClampingThresMaxLog();
@@ -88,12 +135,11 @@ UpdateCounts apply_sorted_updates(octomap::OcTree& tree, const std::vector<std::
   std::uint64_t previous = 0;
   bool have_path = false;
 
-  const std::size_t n = updates.size();
-  for (std::size_t i = 0; i < n;) {
+  while (!updates.empty()) {
     // One voxel: the run of equal codes; occupied when any entry of the run is.
-    const std::uint64_t code = updates[i] >> 1;
+    const std::uint64_t code = updates.peek() >> 1;
     bool occupied = false;
-    for (; i < n && (updates[i] >> 1) == code; ++i) occupied |= (updates[i] & 1) != 0;
+    while (!updates.empty() && (updates.peek() >> 1) == code) occupied |= (updates.pop() & 1) != 0;
     const float update = occupied ? hit : miss;
     occupied ? ++counts.occupied : ++counts.free;
 

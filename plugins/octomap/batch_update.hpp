@@ -23,15 +23,27 @@ namespace dynbench::octomap_method {
 std::uint64_t morton_code(PackedKey key);
 PackedKey key_of_morton(std::uint64_t code);
 
-// Sorts `values` ascending (LSD radix sort on 16-bit digits; `scratch` is reused memory).
+// Sorts the `count` values at `values` ascending (LSD radix sort on 16-bit digits), using the
+// `count` values at `scratch` as working memory; returns where the sorted values are (`values`
+// or `scratch`).
+std::uint64_t* radix_sort(std::uint64_t* values, std::uint64_t* scratch, std::size_t count);
+
+// Sorts `values` ascending in place (`scratch` is reused memory).
 void radix_sort(std::vector<std::uint64_t>& values, std::vector<std::uint64_t>& scratch);
 
-// Applies `updates` to `tree`: each entry is (morton_code << 1) | occupied, sorted ascending; an
-// entry that appears twice (with either flag) counts once, occupied winning, as in octomap's
-// computeUpdate. Returns the number of distinct voxels updated as free and as occupied.
+// A sorted range of updates, each (morton_code << 1) | occupied.
+struct SortedRun {
+  const std::uint64_t* begin;
+  const std::uint64_t* end;
+};
+
+// Applies the updates of `runs`, merged, to `tree`: an entry that appears twice (in one run or in
+// several, with either flag) counts once, occupied winning, as in octomap's computeUpdate.
+// Returns the number of distinct voxels updated as free and as occupied.
 struct UpdateCounts {
   std::size_t free = 0, occupied = 0;
 };
+UpdateCounts apply_sorted_updates(octomap::OcTree& tree, std::vector<SortedRun> runs);
 UpdateCounts apply_sorted_updates(octomap::OcTree& tree, const std::vector<std::uint64_t>& updates);
 
 }  // namespace dynbench::octomap_method

@@ -59,6 +59,19 @@ class FlatKeySet {
     size_ = 0;
   }
 
+  // Moves transform(key) of every key to the front of the table and returns how many. The table
+  // has at least as many spare entries after them (its load is at most 1/2), which a sort of
+  // them may use as scratch memory. The set holds garbage until clear().
+  template <class Transform>
+  std::size_t compact(Transform&& transform) {
+    std::size_t count = 0;
+    for (std::size_t i = 0; i < slots_.size(); ++i) {
+      if (slots_[i] != kEmpty) slots_[count++] = transform(slots_[i]);
+    }
+    return count;
+  }
+  PackedKey* table() noexcept { return slots_.data(); }
+
   template <class Function>
   void for_each(Function&& function) const {
     for (const PackedKey key : slots_) {

@@ -108,8 +108,6 @@ OctomapRemover::OctomapRemover(const Settings& settings)
     trees_.push_back(std::move(tree));
   }
   free_.resize(static_cast<std::size_t>(threads_ * shards));
-  updates_.resize(static_cast<std::size_t>(shards));
-  scratch_.resize(static_cast<std::size_t>(shards));
   occupied_.resize(static_cast<std::size_t>(threads_ * shards));
 }
 
@@ -224,26 +222,28 @@ std::vector<std::uint8_t> OctomapRemover::integrate(const std::vector<Eigen::Vec
   }
   prof.raycast_s = timer.seconds();
 
-  // Phase 2, in parallel over shards: the threads' keys in Morton order, then one sorted pass
-  // over that shard's tree (batch_update.hpp).
+  // Phase 2, in parallel over shards: each thread's keys sorted in Morton order where its set
+  // held them (no copy: a scan's sets are as large as the tree's growth), then one merged,
+  // sorted pass over that shard's tree (batch_update.hpp).
   timer.restart();
   std::vector<std::size_t> free_cells(shards, 0), occupied_cells(shards, 0);
   const std::int64_t shard_count = static_cast<std::int64_t>(shards);
 #pragma omp parallel for num_threads(threads_) schedule(static, 1)
   for (std::int64_t s64 = 0; s64 < shard_count; ++s64) {
     const std::size_t s = static_cast<std::size_t>(s64);
-    std::vector<std::uint64_t>& updates = updates_[s];
-    updates.clear();
+    std::vector<SortedRun> runs;
+    const auto add_run = [&runs](FlatKeySet& set, std::uint64_t occupied_flag) {
+      const std::size_t count = set.compact([occupied_flag](PackedKey key) { return (morton_code(key) << 1) | occupied_flag; });
+      const std::uint64_t* sorted = radix_sort(set.table(), set.table() + count, count);
+      runs.push_back({sorted, sorted + count});
+    };
     for (std::size_t t = 0; t < static_cast<std::size_t>(threads_); ++t) {
-      free_[t * shards + s].for_each([&](PackedKey key) { updates.push_back(morton_code(key) << 1); });
-      occupied_[t * shards + s].for_each(
-          [&](PackedKey key) { updates.push_back((morton_code(key) << 1) | 1); });
+      add_run(free_[t * shards + s], 0);
+      add_run(occupied_[t * shards + s], 1);
     }
-    radix_sort(updates, scratch_[s]);
-    const UpdateCounts done = apply_sorted_updates(*trees_[s], updates);
-    const std::size_t freed = done.free;
+    const UpdateCounts done = apply_sorted_updates(*trees_[s], std::move(runs));
     occupied_cells[s] = done.occupied;
-    free_cells[s] = freed;
+    free_cells[s] = done.free;
   }
   for (std::size_t s = 0; s < shards; ++s) {
     prof.free_cells += free_cells[s];
@@ -275,6 +275,11 @@ std::size_t OctomapRemover::memory_usage() const {
   std::size_t bytes = 0;
   for (const auto& tree : trees_) bytes += tree->memoryUsage();
   return bytes;
+}
+
+void OctomapRemover::release_scan_memory() {
+  for (auto& set : free_) set = FlatKeySet();
+  for (auto& set : occupied_) set = FlatKeySet();
 }
 
 bool is_kept(std::uint8_t role, bool voxel_occupied) {
@@ -331,8 +336,13 @@ void run_method(const RunArgs& args, const Params& params, Variant variant) {
 
   // The map is final: a second pass over the scans labels every point (re-reading is cheaper in
   // memory than holding the whole sequence, and the ray casting never needed the old scans).
+  remover.release_scan_memory();
+  std::size_t total_points = 0;
+  for (const auto& frame_roles : roles) total_points += frame_roles.size();
   PointCloud cleaned;
+  cleaned.points.reserve(total_points);  // at most all: no doubling on top of the final map
   std::vector<std::uint8_t> labels;
+  labels.reserve(total_points);
   for (std::size_t frame = 0; frame < files.size(); ++frame) {
     const Scan scan = read_scan(files[frame]);
     const std::vector<std::uint8_t>& frame_roles = roles[frame];

@@ -88,6 +88,9 @@ class OctomapRemover {
   std::size_t shard_count() const noexcept { return trees_.size(); }
   std::size_t memory_usage() const;  // bytes held by the octrees
 
+  // Frees the per-scan working memory (the key sets): the map is final and only queried now.
+  void release_scan_memory();
+
  private:
   std::size_t shard_of(PackedKey key) const;
 
@@ -98,7 +101,6 @@ class OctomapRemover {
   std::vector<std::unique_ptr<octomap::OcTree>> trees_;  // one per shard
   // free_[t * shards + s]: keys thread t found for shard s in the current scan.
   std::vector<FlatKeySet> free_, occupied_;
-  std::vector<std::vector<std::uint64_t>> updates_, scratch_;  // per shard, reused
 };
 
 // The per-point outcome of a whole sequence, in the order of the concatenated scans.

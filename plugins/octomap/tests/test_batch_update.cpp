@@ -1,6 +1,8 @@
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <random>
+#include <utility>
 
 #include "batch_update.hpp"
 
@@ -29,10 +31,32 @@ TEST(RadixSort, SortsLikeStdSort) {
   EXPECT_EQ(values, expected);
 }
 
+// A key set sorts its own keys where it holds them, using its spare table entries as scratch.
+TEST(RadixSort, SortsAKeySetsKeysInItsOwnTable) {
+  std::mt19937_64 rng(3);
+  for (const std::size_t n : {std::size_t{0}, std::size_t{1}, std::size_t{5000}, std::size_t{200000}}) {
+    FlatKeySet set;
+    std::vector<std::uint64_t> expected;
+    for (std::size_t i = 0; i < n; ++i) {
+      const PackedKey key = rng() & 0xffffffffffffull;
+      if (set.insert(key)) expected.push_back((morton_code(key) << 1) | 1);
+    }
+    std::sort(expected.begin(), expected.end());
+    const std::size_t count = set.compact([](PackedKey key) { return (morton_code(key) << 1) | 1; });
+    ASSERT_EQ(count, expected.size());
+    const std::uint64_t* sorted = radix_sort(set.table(), set.table() + count, count);
+    EXPECT_EQ(std::vector<std::uint64_t>(sorted, sorted + count), expected) << n;
+    set.clear();
+    EXPECT_EQ(set.size(), 0u);
+    EXPECT_TRUE(set.insert(42));
+    EXPECT_TRUE(set.contains(42));
+  }
+}
+
 // The batched update leaves exactly the tree that octomap's own updateNode() leaves, over scans
 // that clamp, prune and expand voxels again.
 TEST(ApplySortedUpdates, SameTreeAsOctomapsUpdateNode) {
-  octomap::OcTree reference(0.1), batched(0.1);
+  octomap::OcTree reference(0.1), batched(0.1), merged(0.1);
   std::mt19937 rng(4);
   std::uniform_int_distribution<int> coordinate(32768 - 12, 32768 + 12);
   std::bernoulli_distribution hit(0.3);
@@ -59,6 +83,29 @@ TEST(ApplySortedUpdates, SameTreeAsOctomapsUpdateNode) {
     }
     radix_sort(updates, scratch);
     const UpdateCounts counts = apply_sorted_updates(batched, updates);
+
+    // The same updates as the octomap method makes them: free keys spread over two threads'
+    // sets (some in both), occupied keys in a third, each sorted where it is, merged in the pass.
+    FlatKeySet free_a, free_b, occupied;
+    std::bernoulli_distribution in_both(0.2), first(0.5);
+    for (const auto& key : free_cells) {
+      if (in_both(rng)) {
+        free_a.insert(pack(key));
+        free_b.insert(pack(key));
+      } else {
+        (first(rng) ? free_a : free_b).insert(pack(key));
+      }
+    }
+    for (const auto& key : occupied_cells) occupied.insert(pack(key));
+    std::vector<SortedRun> runs;
+    for (auto [set, flag] : {std::pair{&free_a, 0ull}, std::pair{&free_b, 0ull}, std::pair{&occupied, 1ull}}) {
+      const std::size_t n = set->compact([flag = flag](PackedKey key) { return (morton_code(key) << 1) | flag; });
+      const std::uint64_t* sorted = radix_sort(set->table(), set->table() + n, n);
+      runs.push_back({sorted, sorted + n});
+    }
+    const UpdateCounts merged_counts = apply_sorted_updates(merged, runs);
+    EXPECT_EQ(merged_counts.free, counts.free);
+    EXPECT_EQ(merged_counts.occupied, counts.occupied);
     std::size_t expected_free = 0;
     for (const auto& key : free_cells) expected_free += occupied_cells.count(key) == 0;
     EXPECT_EQ(counts.free, expected_free);
@@ -66,9 +113,11 @@ TEST(ApplySortedUpdates, SameTreeAsOctomapsUpdateNode) {
     if (scan % 3 == 2) {
       reference.prune();
       batched.prune();
+      merged.prune();
     }
   }
   EXPECT_EQ(reference.size(), batched.size());
+  EXPECT_EQ(reference.size(), merged.size());
   std::size_t compared = 0;
   for (int x = 32768 - 13; x <= 32768 + 13; ++x)
     for (int y = 32768 - 13; y <= 32768 + 13; ++y)
@@ -76,9 +125,12 @@ TEST(ApplySortedUpdates, SameTreeAsOctomapsUpdateNode) {
         const octomap::OcTreeKey key(x, y, z);
         const octomap::OcTreeNode* a = reference.search(key);
         const octomap::OcTreeNode* b = batched.search(key);
+        const octomap::OcTreeNode* m = merged.search(key);
         ASSERT_EQ(a == nullptr, b == nullptr);
+        ASSERT_EQ(a == nullptr, m == nullptr);
         if (a) {
           ASSERT_EQ(a->getLogOdds(), b->getLogOdds());
+          ASSERT_EQ(a->getLogOdds(), m->getLogOdds());
           ++compared;
         }
       }
