@@ -12,6 +12,7 @@ there); a failing method is a result with ``status`` ``"failed"`` or ``"timeout"
 
 from __future__ import annotations
 
+import atexit
 import dataclasses
 import datetime as dt
 import io
@@ -20,6 +21,7 @@ import platform
 import shutil
 import signal
 import socket
+import sys
 import tempfile
 import threading
 import time
@@ -224,7 +226,17 @@ def _pool_worker_init(parent_pid: int) -> None:
                 os._exit(1)
 
     threading.Thread(target=watch_parent, name="dynbench-parent-watch", daemon=True).start()
+    atexit.register(_exit_without_teardown)
     warm_up()
+
+
+def _exit_without_teardown() -> None:
+    """The worker's last act, once the pool has shut it down (its results went back long ago):
+    end the process here instead of tearing down scipy, numpy and pyarrow module by module, a
+    tenth of a second the batch would wait for. Registered last, so it runs first at exit."""
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(0)
 
 
 def warm_up() -> None:
