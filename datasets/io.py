@@ -11,7 +11,7 @@ from typing import Literal
 
 import numpy as np
 
-from dynbench.datasets import parquet_sequence, pcd_sequence
+from dynbench.datasets import parquet_files, pcd_sequence
 from dynbench.datasets.pcd import PCD_ENCODINGS, read_pcd_fields, read_pcd_xyz
 from dynbench.datasets.sequence import Sequence
 from dynbench.harness.errors import InputError
@@ -25,18 +25,20 @@ def detect_encoding(seq_dir: str | Path) -> SequenceEncoding:
     seq_dir = Path(seq_dir)
     if not seq_dir.is_dir():
         raise InputError("sequence folder does not exist", seq_dir)
-    if (seq_dir / parquet_sequence.FRAMES).is_file():
+    if (seq_dir / parquet_files.FRAMES).is_file():
         return "parquet"
     if (seq_dir / pcd_sequence.SCANS_DIR).is_dir():
         return "pcd"
     raise InputError(
-        f"not a sequence folder: it has neither {pcd_sequence.SCANS_DIR}/ nor {parquet_sequence.FRAMES}", seq_dir
+        f"not a sequence folder: it has neither {pcd_sequence.SCANS_DIR}/ nor {parquet_files.FRAMES}", seq_dir
     )
 
 
 def read_sequence(seq_dir: str | Path) -> Sequence:
     """The whole sequence in memory, from either encoding."""
     if detect_encoding(seq_dir) == "parquet":
+        from dynbench.datasets import parquet_sequence  # pyarrow: only Parquet sequences need it
+
         return parquet_sequence.read_parquet_sequence(seq_dir)
     return pcd_sequence.read_pcd_sequence(seq_dir)
 
@@ -66,6 +68,8 @@ def write_sequence(
     tmp = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}.", suffix=".tmp", dir=out_dir.parent))
     try:
         if encoding == "parquet":
+            from dynbench.datasets import parquet_sequence
+
             parquet_sequence.write_parquet_sequence(seq, tmp)
         else:
             pcd_sequence.write_pcd_sequence(seq, tmp, pcd_data)
@@ -105,7 +109,9 @@ def read_ground_truth(seq_dir: str | Path) -> tuple[np.ndarray, np.ndarray]:
         return _stack_xyz(cols), _as_labels(cols[label_field], path)
     import pyarrow.parquet as pq  # only the Parquet branch needs it
 
-    gt_path = seq_dir / parquet_sequence.GT_CLOUD
+    from dynbench.datasets import parquet_sequence
+
+    gt_path = seq_dir / parquet_files.GT_CLOUD
     if gt_path.is_file():
         names = pq.read_schema(gt_path).names
         label_field = next((f for f in pcd_sequence.LABEL_FIELDS if f in names), None)
@@ -114,7 +120,7 @@ def read_ground_truth(seq_dir: str | Path) -> tuple[np.ndarray, np.ndarray]:
         table = parquet_sequence.read_table(gt_path, ["x", "y", "z", label_field])
         cols = {n: table.column(n).to_numpy() for n in table.column_names}
         return _stack_xyz(cols), _as_labels(cols[label_field], gt_path)
-    labels_path = seq_dir / parquet_sequence.LABELS
+    labels_path = seq_dir / parquet_files.LABELS
     if not labels_path.is_file():
         raise InputError("no ground truth: file does not exist", labels_path)
     xyz, _ = read_scan_points(seq_dir)
@@ -131,8 +137,10 @@ def read_scan_points(seq_dir: str | Path) -> tuple[np.ndarray, np.ndarray]:
         scans = [read_pcd_xyz(p) for p in pcd_sequence.scan_paths(seq_dir)]
         offsets = np.concatenate([[0], np.cumsum([len(s) for s in scans])]).astype(np.int64)
         return (np.concatenate(scans) if scans else np.empty((0, 3), np.float32)), offsets
+    from dynbench.datasets import parquet_sequence
+
     offsets = parquet_sequence.frame_offsets_of(parquet_sequence.read_poses_table(seq_dir))
-    table = parquet_sequence.read_table(seq_dir / parquet_sequence.FRAMES, ["x", "y", "z"])
+    table = parquet_sequence.read_table(seq_dir / parquet_files.FRAMES, ["x", "y", "z"])
     cols = {n: table.column(n).to_numpy() for n in ("x", "y", "z")}
     return _stack_xyz(cols), offsets
 

@@ -30,14 +30,8 @@ from dynbench.datasets.sequence import (
     storage_from_toml,
     write_sequence_toml,
 )
+from dynbench.datasets.parquet_files import FRAMES, GT_CLOUD, LABELS, PARQUET_FILES, POSES, RAW_MAP  # noqa: F401
 from dynbench.harness.errors import InputError
-
-FRAMES = "frames.parquet"
-POSES = "poses.parquet"
-LABELS = "labels.parquet"
-GT_CLOUD = "gt_cloud.parquet"
-RAW_MAP = "raw_map.parquet"
-PARQUET_FILES = (FRAMES, POSES, LABELS, GT_CLOUD, RAW_MAP)
 
 
 # --------------------------------------------------------------------------------------------

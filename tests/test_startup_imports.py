@@ -41,10 +41,11 @@ def test_a_cached_simulated_sequence_is_found_without_the_simulator(tmp_path):
     assert "open3d" not in modules
 
 
-def test_a_pool_worker_warms_up_without_open3d(tmp_path):
+def test_a_pool_worker_warms_up_without_open3d_or_pyarrow(tmp_path):
     modules = imported_after("from dynbench.harness.executors import warm_up\nwarm_up()", str(tmp_path))
     assert "scipy" in modules  # scoring needs it: imported before the first run, not during it
-    assert "open3d" not in modules
+    assert "pypcd4" in modules  # and so does staging PCD scans (their headers)
+    assert not modules & {"open3d", "pyarrow"}  # pyarrow: only Parquet sequences and label outputs
 
 
 @pytest.mark.parametrize("name", ["simulate", "generate_sequence", "Simulation", "build_scene"])
