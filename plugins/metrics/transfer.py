@@ -195,8 +195,10 @@ def removed_by_cleaned_map(
     pending = np.flatnonzero(~shares)
     if len(pending) == 0:
         return removed
-    # Sliding-midpoint splits (balanced_tree=False) build much faster than median splits.
-    tree = cKDTree(np.asarray(output_xyz, dtype=np.float64), balanced_tree=False, compact_nodes=False)
+    # Sliding-midpoint splits (balanced_tree=False) build much faster than median splits, and
+    # leaves of 64 points (not 16) build a third faster again: the tree answers only the few
+    # undecided points, so building it costs more than querying it. Any leaf size is exact.
+    tree = cKDTree(np.asarray(output_xyz, dtype=np.float64), leafsize=64, balanced_tree=False, compact_nodes=False)
     nearest, _ = tree.query(
         np.asarray(gt_xyz[pending], dtype=np.float64),
         k=1,
