@@ -48,6 +48,11 @@ class StagedInputs:
 
     @classmethod
     def of(cls, seq_dir: Path) -> "StagedInputs":
+        from dynbench.datasets import array_cache
+
+        cloud = array_cache.cached_scan_points(seq_dir)  # an earlier run's on the same scans
+        if cloud is not None:
+            return cls(Path(seq_dir), len(cloud.xyz), cloud)
         return cls(Path(seq_dir), count_points(Path(seq_dir)))
 
     def _points(self):

@@ -77,10 +77,12 @@ def test_a_replaced_file_with_the_old_size_and_mtime_is_read_again(seq):
     np.testing.assert_array_equal(array_cache.ground_truth(seq).labels, 1 - first.labels)
 
 
-def test_a_new_file_in_the_folder_is_a_new_entry(seq):
-    first = array_cache.scan_points(seq)
-    (seq / "raw_map.pcd").write_bytes((seq / "gt_cloud.pcd").read_bytes())
-    assert array_cache.scan_points(seq) is not first
+def test_a_new_scan_is_a_new_entry_and_a_new_ground_truth_file_too(seq):
+    scans, truth = array_cache.scan_points(seq), array_cache.ground_truth(seq)
+    last = sorted((seq / "pcd").iterdir())[-1]
+    shutil.copy2(last, seq / "pcd" / "000099.pcd")
+    assert len(array_cache.scan_points(seq).xyz) == len(scans.xyz) + 200
+    assert array_cache.ground_truth(seq) is not truth  # any file of the sequence counts for it
 
 
 def test_staged_inputs_of_every_run_share_one_entry(seq, tmp_path):
@@ -118,3 +120,26 @@ def test_a_file_overwritten_in_place_is_read_again(seq, tmp_path):
         handle.write((tmp_path / "flipped.pcd").read_bytes())
     assert gt_path.stat().st_ino == inode
     np.testing.assert_array_equal(array_cache.ground_truth(seq).labels, 1 - first.labels)
+
+
+def test_an_offline_methods_inputs_with_a_raw_map_share_the_scans_entry(seq, tmp_path):
+    online = array_cache.scan_points(stage_inputs(get_registry().methods["keep_all"], seq, tmp_path / "a" / "input"))
+    offline_spec = next(s for s in get_registry().methods if s.offline and s.input_encoding == "pcd")
+    staged = stage_inputs(offline_spec, seq, tmp_path / "b" / "input")
+    assert (staged / "raw_map.pcd").is_file()
+    assert array_cache.scan_points(staged) is online
+
+
+def test_staged_inputs_count_their_points_from_the_cached_scans_while_they_match(seq, tmp_path):
+    from dynbench.adapters.validate_output import StagedInputs
+
+    spec = get_registry().methods["keep_all"]
+    assert array_cache.cached_scan_points(seq) is None  # nothing read yet: counted from headers
+    assert StagedInputs.of(seq).num_points == 600
+    array_cache.scan_points(seq)
+    staged = stage_inputs(spec, seq, tmp_path / "run" / "input")
+    assert array_cache.cached_scan_points(staged) is not None
+    assert StagedInputs.of(staged).num_points == 600
+    (staged / "pcd" / sorted(p.name for p in (staged / "pcd").iterdir())[0]).unlink()  # a scan gone
+    assert array_cache.cached_scan_points(staged) is None
+    assert StagedInputs.of(staged).num_points == 400
