@@ -102,9 +102,10 @@ def validate_output(output_kind: str, output_path: Path, inputs: StagedInputs) -
 
 
 def check_cleaned_map(path: Path, inputs: StagedInputs) -> list[str]:
-    from dynbench.datasets.pcd import read_pcd_xyz
+    from dynbench.datasets import array_cache
 
-    points = read_pcd_xyz(path)  # raises InputError naming the file: not a PCD, truncated, ...
+    # Raises InputError naming the file: not a PCD, truncated, ... Read once for scoring too.
+    points = array_cache.cleaned_map_points(path)
     problems = []
     if not np.isfinite(points).all():  # rows are counted (and dropped) only when some are bad
         finite = np.isfinite(points).all(axis=1)

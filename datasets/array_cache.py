@@ -129,6 +129,35 @@ def scan_points(seq_dir: str | Path) -> CachedCloud:
     return _SCAN_POINTS.get(Path(seq_dir), _load_scan_points)
 
 
+class _FileSlot:
+    """The points of the one PCD file read last, while that file stays the same."""
+
+    def __init__(self) -> None:
+        self.lock = threading.Lock()
+        self.identity: tuple | None = None
+        self.value: np.ndarray | None = None
+
+    def get(self, path: Path) -> np.ndarray:
+        from dynbench.datasets.pcd import read_pcd_xyz
+
+        with self.lock:
+            stat = os.stat(path)
+            identity = (os.path.abspath(path), stat.st_dev, stat.st_ino, stat.st_size, stat.st_mtime_ns)
+            if self.value is None or identity != self.identity:
+                self.value, self.identity = None, None  # release the old map before reading
+                self.value, self.identity = _read_only(read_pcd_xyz(path)), identity
+            return self.value
+
+
+_CLEANED_MAP = _FileSlot()
+
+
+def cleaned_map_points(path: str | Path) -> np.ndarray:
+    """The points of a method's cleaned map (``read_pcd_xyz``): validating it and scoring it read
+    the file once. Kept until the next run's map replaces it."""
+    return _CLEANED_MAP.get(Path(path))
+
+
 def cached_scan_points(seq_dir: str | Path) -> CachedCloud | None:
     """The scan points of ``seq_dir`` if they are in memory already, else None (nothing is read)."""
     return _SCAN_POINTS.peek(Path(seq_dir))
@@ -138,3 +167,5 @@ def clear() -> None:
     """Forget every entry (the arrays go when their last user lets them go)."""
     _GROUND_TRUTH.clear()
     _SCAN_POINTS.clear()
+    with _CLEANED_MAP.lock:
+        _CLEANED_MAP.value, _CLEANED_MAP.identity = None, None

@@ -140,9 +140,9 @@ def load_method_output(output_path: str | Path, num_points: int, gt_path: Path) 
         labels, scores = _read_labels_file(path, num_points, gt_path)
         return MethodOutput(path, "labels", labels=labels, scores=scores)
     if path.suffix == ".pcd":
-        from dynbench.datasets.pcd import read_pcd_xyz
+        from dynbench.datasets import array_cache
 
-        points = read_pcd_xyz(path)
+        points = array_cache.cleaned_map_points(path)  # read already if the run validated it
         _check_finite(points, path)
         return MethodOutput(path, "cleaned_map", points=points)
     raise InputError("is not a method output: expected a .pcd cleaned map or labels.parquet", path)

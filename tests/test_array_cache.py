@@ -143,3 +143,16 @@ def test_staged_inputs_count_their_points_from_the_cached_scans_while_they_match
     (staged / "pcd" / sorted(p.name for p in (staged / "pcd").iterdir())[0]).unlink()  # a scan gone
     assert array_cache.cached_scan_points(staged) is None
     assert StagedInputs.of(staged).num_points == 400
+
+
+def test_a_cleaned_map_is_read_once_for_validation_and_scoring_until_it_is_rewritten(seq, tmp_path):
+    path = tmp_path / "cleaned_map.pcd"
+    xyz = read_ground_truth(seq)[0]
+    cloud = np.zeros(len(xyz), dtype=[("x", "f4"), ("y", "f4"), ("z", "f4")])
+    cloud["x"], cloud["y"], cloud["z"] = xyz.T
+    write_pcd(path, cloud)
+    first = array_cache.cleaned_map_points(path)
+    assert array_cache.cleaned_map_points(path) is first
+    assert EvalInputs.load(seq, path).output.points is first
+    write_pcd(path, cloud[:100])  # the next run's map under the same name
+    assert len(array_cache.cleaned_map_points(path)) == 100
