@@ -108,8 +108,17 @@ class CellIndex:
         self.occupied_keys = self.sorted_keys[first]  # each occupied cube once
         self.usable = True
 
-    def _keys_inside(self, xyz: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """The keys of the points of ``xyz`` inside the grid, and which points those are."""
+    def _keys_inside(self, xyz: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
+        """The keys of the points of ``xyz`` inside the grid, and which points those are
+        (``None``: all of them, the usual case)."""
+        # A point's cube index grows with each coordinate: when the corners of xyz's box are in
+        # the grid, every point is, and the per-point range test is left out.
+        low, high = _column_bounds(xyz)
+        scale = 1.0 / self.cell_m
+        if np.all(np.floor((low - self.origin) * scale) >= 0) and np.all(
+            np.floor((high - self.origin) * scale) < 2**_AXIS_BITS
+        ):
+            return _cell_keys(xyz, self.origin, self.cell_m), None
         inside = np.ones(len(xyz), dtype=bool)
         keys = _cell_keys(xyz, self.origin, self.cell_m, inside)
         return keys[inside], inside
@@ -137,9 +146,9 @@ class CellIndex:
         if len(occupied) <= _CACHE_RESIDENT_KEYS:
             # Few cubes (coarse ones): the haystack stays in cache, sorting the needles costs more.
             position = np.minimum(np.searchsorted(occupied, keys), len(occupied) - 1)
-            shares[inside] = occupied[position] == keys
+            shares[slice(None) if inside is None else inside] = occupied[position] == keys
             return shares
-        rows = np.flatnonzero(inside)
+        rows = np.arange(len(other_xyz)) if inside is None else np.flatnonzero(inside)
         order = np.argsort(keys)
         sorted_keys = keys[order]
         position = np.minimum(np.searchsorted(occupied, sorted_keys), len(occupied) - 1)
