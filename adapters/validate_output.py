@@ -73,7 +73,8 @@ class StagedInputs:
         derived = self._points().derived
         key = ("transfer_cells", float(distance_m))
         if key not in derived:
-            derived[key] = transfer_cell_index(self.xyz(), distance_m)
+            # Only ever the other cloud of the transfer: its cubes, not which point is where.
+            derived[key] = transfer_cell_index(self.xyz(), distance_m, per_point=False)
         return derived[key]
 
 

@@ -90,7 +90,8 @@ def test_a_prebuilt_cell_index_of_either_cloud_gives_the_same_answer(seed):
     out = np.concatenate([near, outside, far])
     expected = brute_force_removed(gt, out, 0.05)
     assert 0 < expected.sum() < len(gt)
-    for kwargs in ({}, {"gt_cells": transfer_cell_index(gt, 0.05)}, {"output_cells": transfer_cell_index(out, 0.05)}):
+    for kwargs in ({}, {"gt_cells": transfer_cell_index(gt, 0.05)}, {"output_cells": transfer_cell_index(out, 0.05)},
+                   {"output_cells": transfer_cell_index(out, 0.05, per_point=False)}):
         np.testing.assert_array_equal(removed_by_cleaned_map(gt, out, 0.05, **kwargs), expected)
 
 
@@ -122,3 +123,9 @@ def test_an_index_of_many_cubes_gives_the_same_answer_as_one_of_few():
     expected = removed_by_cleaned_map(gt, out, 0.05, gt_cells=few)
     assert 0 < expected.sum() < len(gt)
     np.testing.assert_array_equal(removed_by_cleaned_map(gt, out, 0.05, output_cells=many), expected)
+
+
+def test_an_index_without_its_points_serves_only_as_the_other_cloud():
+    gt = np.zeros((4, 3), np.float32)
+    with pytest.raises(ValueError, match="without its points"):
+        removed_by_cleaned_map(gt, gt, 0.05, gt_cells=transfer_cell_index(gt, 0.05, per_point=False))

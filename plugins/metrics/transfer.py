@@ -88,12 +88,17 @@ class CellIndex:
     the inputs of a method run). Another cloud's points outside the grid's range share no cube
     with this one. ``usable`` is False when the cloud is too large for packed keys (or the cube
     has no size): then nothing is decided by cubes and the tree decides everything.
+
+    ``per_point=False`` keeps only the occupied cubes, not which point is in which (two int64
+    per point less, 270 MB on a 17 M-point map): enough for :meth:`shared_by`, not for
+    :meth:`occupied_by`.
     """
 
-    def __init__(self, xyz: np.ndarray, cell_m: float) -> None:
+    def __init__(self, xyz: np.ndarray, cell_m: float, *, per_point: bool = True) -> None:
         self.cell_m = float(cell_m)
         self.size = len(xyz)
         self.usable = False
+        self.per_point = per_point
         if self.cell_m <= 0 or self.size == 0:
             return
         low, high = _column_bounds(xyz)
@@ -101,12 +106,20 @@ class CellIndex:
             return
         self.origin = low
         keys = _cell_keys(xyz, low, self.cell_m)
-        self.order = np.argsort(keys)
-        self.sorted_keys = keys[self.order]
-        first = np.ones(self.size, dtype=bool)
-        np.not_equal(self.sorted_keys[1:], self.sorted_keys[:-1], out=first[1:])
-        self.occupied_keys = self.sorted_keys[first]  # each occupied cube once
+        self._occupied_keys = None
+        if per_point:
+            self.order = np.argsort(keys)
+            self.sorted_keys = keys[self.order]
+        else:
+            self._occupied_keys = _distinct(np.sort(keys))
         self.usable = True
+
+    @property
+    def occupied_keys(self) -> np.ndarray:
+        """Each occupied cube's key once, sorted (made on first use from a per-point index)."""
+        if self._occupied_keys is None:
+            self._occupied_keys = _distinct(self.sorted_keys)
+        return self._occupied_keys
 
     def _keys_inside(self, xyz: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
         """The keys of the points of ``xyz`` inside the grid, and which points those are
@@ -125,6 +138,8 @@ class CellIndex:
 
     def occupied_by(self, other_xyz: np.ndarray) -> np.ndarray:
         """For each point of this cloud, whether a point of ``other_xyz`` shares its cube."""
+        if not self.per_point:
+            raise ValueError("this cell index was built without its points (per_point=False)")
         shares = np.zeros(self.size, dtype=bool)
         if not self.usable or len(other_xyz) == 0:
             return shares
@@ -156,9 +171,16 @@ class CellIndex:
         return shares
 
 
-def transfer_cell_index(xyz: np.ndarray, distance_m: float) -> CellIndex:
-    """The cell index of ``xyz`` that :func:`removed_by_cleaned_map` uses at ``distance_m``."""
-    return CellIndex(xyz, transfer_cell_m(distance_m))
+def _distinct(sorted_keys: np.ndarray) -> np.ndarray:
+    first = np.ones(len(sorted_keys), dtype=bool)
+    np.not_equal(sorted_keys[1:], sorted_keys[:-1], out=first[1:])
+    return sorted_keys[first]
+
+
+def transfer_cell_index(xyz: np.ndarray, distance_m: float, *, per_point: bool = True) -> CellIndex:
+    """The cell index of ``xyz`` that :func:`removed_by_cleaned_map` uses at ``distance_m``
+    (``per_point=False``: only as ``output_cells``)."""
+    return CellIndex(xyz, transfer_cell_m(distance_m), per_point=per_point)
 
 
 def _checked_index(index: CellIndex, xyz: np.ndarray, distance_m: float, what: str) -> CellIndex:
