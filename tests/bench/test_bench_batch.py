@@ -57,6 +57,9 @@ def test_harness_overhead_of_a_batch(benchmark, tmp_path):
         f"{result['fixed_s']:.2f} s"
     )
     assert result["runs"] == 15
-    # Measured 7.2 % on the 2-core dev machine (85 s batch): scoring 2.4 %, staging 1.7 %, start-up
-    # and pool 3 %. The 5 % target is met per run on the full demo suite, not yet on batches this short.
+    # Measured on the 2-core dev machine (shared, load 0.7-1.8), 2026-12-14: 5.8 % and 6.7 % of a
+    # 50 s batch (scoring 1.3 s, staging etc. 0.55 s, start-up, pool and store 1.0-1.5 s), down from
+    # 7.3 s of harness (9.4 % of a 77 s batch) the same evening; the octomap builds got faster
+    # meanwhile, so the share fell less than the seconds. Target still 5 %; start-up (a worker
+    # importing scipy) is now the largest and the noisiest part.
     assert result["overhead_share"] < 0.10
