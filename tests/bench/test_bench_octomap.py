@@ -1,6 +1,6 @@
 """Octomap, Octomap w G and Octomap w GF on a full-scale 64-beam simulator sequence (kitti-urban,
 scale full, 30 consecutive sweeps at 10 Hz of an HDL-64E-like sensor, ~126 k points per frame;
-conftest.py), through the harness.
+reference_workload.py), through the harness.
 
 Run: ``.venv/bin/pytest tests/bench/test_bench_octomap.py --benchmark-only -m slow -s``
 Prints runtime per frame (mean +- std, from the method's timings.csv), user CPU time, peak memory
@@ -21,6 +21,8 @@ import pytest
 from dynbench.adapters.run import run_method
 from dynbench.harness.evaluation import evaluate
 from dynbench.harness.registry import get_registry
+
+from reference_workload import full_scale  # noqa: F401  (the fixture)
 
 PUBLISHED_S_PER_FRAME = {"octomap": 2.1, "octomap_gf": 2.0}
 

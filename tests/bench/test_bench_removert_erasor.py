@@ -1,5 +1,5 @@
 """Removert and ERASOR on a full-scale 64-beam simulator sequence (kitti-urban, --scale full,
-30 consecutive sweeps at 10 Hz of an HDL-64E-like sensor; conftest.py), through the harness as a
+30 consecutive sweeps at 10 Hz of an HDL-64E-like sensor; reference_workload.py), through the harness as a
 user runs them.
 
 Run: ``.venv/bin/pytest tests/bench/test_bench_removert_erasor.py --benchmark-only -m slow -s``
@@ -19,6 +19,8 @@ import pytest
 from dynbench.adapters.run import run_method
 from dynbench.harness.evaluation import evaluate
 from dynbench.harness.registry import get_registry
+
+from reference_workload import full_scale  # noqa: F401  (the fixture)
 
 
 @pytest.mark.slow

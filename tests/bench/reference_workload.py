@@ -1,4 +1,5 @@
-"""The reference workload of the native-method benchmarks."""
+"""The reference workload of the native-method benchmarks, as a fixture the benchmark modules
+import (not a conftest.py: the tests import helpers from tests/conftest.py by module name)."""
 
 from __future__ import annotations
 
