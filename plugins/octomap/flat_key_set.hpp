@@ -32,7 +32,7 @@ class FlatKeySet {
   // Never a packed key: those use only the low 48 bits.
   static constexpr PackedKey kEmpty = ~PackedKey{0};
 
-  explicit FlatKeySet(std::size_t capacity_log2 = 12) { reset_table(capacity_log2); }
+  explicit FlatKeySet(std::size_t capacity = 4096) { reset_table(capacity); }
 
   std::size_t size() const noexcept { return size_; }
 
@@ -48,7 +48,7 @@ class FlatKeySet {
       const PackedKey here = slots_[i];
       if (here == key) return true;
       if (here == kEmpty) return false;
-      i = (i + 1) & mask_;
+      i = next(i);
     }
   }
 
@@ -80,7 +80,13 @@ class FlatKeySet {
   }
 
  private:
-  std::size_t slot_of(PackedKey key) const { return static_cast<std::size_t>(mix(key) >> shift_); }
+  // The hash scaled to the table's size (Lemire's multiply-shift), so that the size need not be a
+  // power of two: a scan's sets are the biggest transient memory, and rounding up to a power of
+  // two would cost up to twice the room the keys need.
+  std::size_t slot_of(PackedKey key) const {
+    return static_cast<std::size_t>((static_cast<unsigned __int128>(mix(key)) * slots_.size()) >> 64);
+  }
+  std::size_t next(std::size_t i) const { return i + 1 == slots_.size() ? 0 : i + 1; }
 
   bool insert_unchecked(PackedKey key) {
     std::size_t i = slot_of(key);
@@ -92,29 +98,27 @@ class FlatKeySet {
         ++size_;
         return true;
       }
-      i = (i + 1) & mask_;
+      i = next(i);
     }
   }
 
-  void reset_table(std::size_t capacity_log2) {
-    slots_.assign(std::size_t{1} << capacity_log2, kEmpty);
-    mask_ = slots_.size() - 1;
-    shift_ = 64 - static_cast<unsigned>(capacity_log2);
+  void reset_table(std::size_t capacity) {
+    slots_.assign(capacity, kEmpty);
     size_ = 0;
   }
 
+  // To 2.5 times the keys: a load of 0.4 after growing, at most 1/2 before the next growth (the
+  // sets keep their size from scan to scan, so they grow in the first scans only).
   void grow() {
     std::vector<PackedKey> old;
     old.swap(slots_);
-    reset_table(static_cast<std::size_t>(64 - shift_) + 1);
+    reset_table(std::max<std::size_t>(5 * (size_ + 1) / 2, 4096));
     for (const PackedKey key : old) {
       if (key != kEmpty) insert_unchecked(key);
     }
   }
 
   std::vector<PackedKey> slots_;
-  std::size_t mask_ = 0;
-  unsigned shift_ = 64;
   std::size_t size_ = 0;
 };
 
