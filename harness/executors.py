@@ -270,6 +270,7 @@ class LocalExecutor:
         self._pool = None
         self._futures: dict[Any, RunTask] = {}
         self._exiting: list | None = None  # the worker processes told to exit (finish)
+        self._manager = None  # the pool's thread that reaps them
 
     @property
     def slots(self) -> int:
@@ -334,15 +335,21 @@ class LocalExecutor:
         """No more tasks: the workers exit once theirs are done; :meth:`__exit__` waits for them."""
         if self._pool is not None and self._exiting is None:
             self._exiting = list(getattr(self._pool, "_processes", {}).values())
+            # The pool's manager thread reaps the workers; __exit__ waits for it before joining
+            # them itself, or both would wait for the same process and the loser see no exit code.
+            self._manager = getattr(self._pool, "_executor_manager_thread", None)
             self._pool.shutdown(wait=False)
 
     def __exit__(self, *exc) -> None:
         if self._pool is not None:
             self._pool.shutdown(wait=True)
-            for process in self._exiting or ():  # shutdown() after finish() no longer waits for them
+            if self._manager is not None:  # shutdown() after finish() no longer waits for it
+                self._manager.join()
+            for process in self._exiting or ():
                 process.join()
             self._pool = None
         self._exiting = None
+        self._manager = None
 
 
 # -- Dask distributed ------------------------------------------------------------------------------
