@@ -46,6 +46,20 @@ def test_ties_and_duplicates_do_not_change_the_decision():
     assert brute_force_removed(gt, out, 0.05).tolist() == [False, False, True]
 
 
+def test_a_crowd_on_the_border_is_searched_whole():
+    """Hundreds of output points within the float32 border band of one ground-truth point: the
+    nearest-first search widens until it has all of them, and one exactly at 0.05 m keeps it."""
+    over = np.nextafter(THRESHOLD, np.float32(1))
+    crowd = np.tile(np.array([[over, 0, 0], [0, over, 0], [0, 0, -over]], np.float32), (100, 1))
+    gt = np.zeros((2, 3), np.float32)
+    gt[1] = [10, 0, 0]
+    for out, expected in ((crowd, [True, True]),
+                          (np.vstack([crowd, [[0, 0, THRESHOLD]], crowd + [10, 0, 0]]), [False, True])):
+        out = out.astype(np.float32)
+        assert brute_force_removed(gt, out, 0.05).tolist() == expected
+        assert removed_by_cleaned_map(gt, out, 0.05).tolist() == expected
+
+
 @pytest.mark.parametrize("seed", [0, 1, 2])
 def test_matches_brute_force_on_random_clouds_with_points_on_the_shell(seed):
     rng = np.random.default_rng(seed)

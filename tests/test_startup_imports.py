@@ -1,6 +1,7 @@
 """What a CLI start and a pool worker's warm-up import: not open3d (only generating a simulated
-sequence needs it) and, in the CLI, not scipy (only scoring does) nor the PCD reader and pyarrow
-(only reading sequences does). Each costs a batch a few tenths of a second of start-up before the
+sequence needs it), not scipy (the metrics' k-d tree is pykdtree, which imports in a millisecond
+where scipy.spatial takes a third of a second) and, in the CLI, not the k-d tree nor the PCD
+reader and pyarrow (only scoring and reading sequences need them). Each costs a batch a few tenths of a second of start-up before the
 first run can begin, and every other command pays it too."""
 
 from __future__ import annotations
@@ -25,7 +26,7 @@ def imported_after(code: str, env_cache: str) -> set[str]:
 def test_the_cli_starts_without_open3d_scipy_or_the_pcd_reader(tmp_path):
     modules = imported_after("from dynbench.harness.cli import build_cli\nbuild_cli()", str(tmp_path))
     assert "dynbench" in modules
-    assert not modules & {*HEAVY, "pypcd4", "pyarrow"}
+    assert not modules & {*HEAVY, "pykdtree", "pypcd4", "pyarrow"}
 
 
 def test_a_cached_simulated_sequence_is_found_without_the_simulator(tmp_path):
@@ -41,11 +42,11 @@ def test_a_cached_simulated_sequence_is_found_without_the_simulator(tmp_path):
     assert "open3d" not in modules
 
 
-def test_a_pool_worker_warms_up_without_open3d_or_pyarrow(tmp_path):
+def test_a_pool_worker_warms_up_without_open3d_scipy_or_pyarrow(tmp_path):
     modules = imported_after("from dynbench.harness.executors import warm_up\nwarm_up()", str(tmp_path))
-    assert "scipy" in modules  # scoring needs it: imported before the first run, not during it
+    assert "pykdtree" in modules  # scoring needs it: imported before the first run, not during it
     assert "pypcd4" in modules  # and so does staging PCD scans (their headers)
-    assert not modules & {"open3d", "pyarrow"}  # pyarrow: only Parquet sequences and label outputs
+    assert not modules & {*HEAVY, "pyarrow"}  # pyarrow: only Parquet sequences and label outputs
 
 
 @pytest.mark.parametrize("name", ["simulate", "generate_sequence", "Simulation", "build_scene"])

@@ -20,11 +20,10 @@ from dynbench.harness.evaluation import EvalInputs
 def distances_to_nearest(points: np.ndarray, targets: np.ndarray) -> np.ndarray:
     if len(points) == 0 or len(targets) == 0:
         return np.empty(0, dtype=np.float64)
-    # Imported here, not with the plugin: every CLI start loads the plugins, few commands score.
-    from scipy.spatial import cKDTree
+    from pykdtree.kdtree import KDTree
 
-    distances, _ = cKDTree(np.asarray(targets, dtype=np.float64)).query(
-        np.asarray(points, dtype=np.float64), k=1, workers=-1
+    distances, _ = KDTree(np.ascontiguousarray(targets, dtype=np.float64)).query(
+        np.ascontiguousarray(points, dtype=np.float64), k=1
     )
     return distances
 

@@ -13,7 +13,7 @@ We reproduce that bit for bit without a float32 k-d tree, in three steps, fastes
    within ``t``, so every ground-truth point that shares a cell with an output point is kept. This
    settles almost all points of a real cleaned map (methods keep raw-map points or voxel centres)
    with a sort and a search, far faster than a tree query;
-2. a float64 cKDTree query, with ``distance_upper_bound``, for the remaining points;
+2. a float64 k-d tree query (pykdtree), with ``distance_upper_bound``, for the remaining points;
 3. only points within ``BORDER_M`` of the threshold can come out differently in float32; those
    few are re-decided with the float32 formula over every output point nearby.
 """
@@ -21,7 +21,7 @@ We reproduce that bit for bit without a float32 k-d tree, in three steps, fastes
 from __future__ import annotations
 
 import numpy as np
-from scipy.spatial import cKDTree
+from pykdtree.kdtree import KDTree
 
 #: Half-width of the band around the threshold where float32 rounding could flip a decision.
 #: float32 distances near 0.05 m are off by ~1e-8 m at most (the coordinate differences of points
@@ -34,6 +34,19 @@ def float32_distance(gt_point: np.ndarray, candidates: np.ndarray) -> np.ndarray
     diff = candidates.astype(np.float32) - gt_point.astype(np.float32)
     d2 = diff[:, 0] * diff[:, 0] + diff[:, 1] * diff[:, 1] + diff[:, 2] * diff[:, 2]
     return np.sqrt(d2, dtype=np.float32)
+
+
+def _indices_within(tree: KDTree, points: np.ndarray, query: np.ndarray, radius: float) -> np.ndarray:
+    """Indices of every point of ``tree`` (built over ``points``) within ``radius`` of ``query``:
+    nearest-first queries of growing k until one reaches past the radius."""
+    k = 16
+    while True:
+        k = min(k, len(points))
+        distances, indices = tree.query(query[None, :], k=k, distance_upper_bound=radius)
+        distances, indices = np.atleast_1d(distances[0]), np.atleast_1d(indices[0])
+        if k == len(points) or not np.isfinite(distances[-1]):
+            return indices[np.isfinite(distances)]
+        k *= 4
 
 
 #: Cell keys pack three axis indices of this many bits into one int64.
@@ -226,21 +239,15 @@ def removed_by_cleaned_map(
     pending = np.flatnonzero(~shares)
     if len(pending) == 0:
         return removed
-    # Sliding-midpoint splits (balanced_tree=False) build much faster than median splits, and
-    # leaves of 64 points (not 16) build a third faster again: the tree answers only the few
-    # undecided points, so building it costs more than querying it. Any leaf size is exact.
-    tree = cKDTree(np.asarray(output_xyz, dtype=np.float64), leafsize=64, balanced_tree=False, compact_nodes=False)
-    nearest, _ = tree.query(
-        np.asarray(gt_xyz[pending], dtype=np.float64),
-        k=1,
-        distance_upper_bound=threshold64 + 2 * BORDER_M,
-        workers=-1,
-    )
+    # Leaves of 64 points build faster than small ones: the tree answers only the few undecided
+    # points, so building it costs more than querying it. Any leaf size is exact.
+    output64 = np.ascontiguousarray(output_xyz, dtype=np.float64)
+    tree = KDTree(output64, leafsize=64)
+    reach = threshold64 + 2 * BORDER_M
+    nearest, _ = tree.query(np.ascontiguousarray(gt_xyz[pending], dtype=np.float64), k=1, distance_upper_bound=reach)
     removed[pending] = nearest > threshold64
     border = pending[np.abs(nearest - threshold64) <= BORDER_M]
-    if len(border):
-        gt_border = np.asarray(gt_xyz[border], dtype=np.float64)
-        for row, neighbours in zip(border, tree.query_ball_point(gt_border, threshold64 + 2 * BORDER_M)):
-            candidates = np.asarray(output_xyz[np.asarray(neighbours, dtype=np.intp)])
-            removed[row] = not bool(np.any(float32_distance(gt_xyz[row], candidates) <= threshold))
+    for row in border:
+        candidates = output_xyz[_indices_within(tree, output64, np.asarray(gt_xyz[row], dtype=np.float64), reach)]
+        removed[row] = not bool(np.any(float32_distance(gt_xyz[row], candidates) <= threshold))
     return removed
