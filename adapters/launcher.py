@@ -13,7 +13,8 @@ It exists for honest resource numbers of the method's whole process tree:
   peak memory. The kernel's exact per-process peak (``ru_maxrss`` of the largest descendant) is
   reported too; the harness reports the larger of the two.
 - When the method exits, every descendant still running is killed and reaped, and the CPU time is
-  ``getrusage(RUSAGE_CHILDREN)``: user and system time of every process of the tree.
+  ``getrusage(RUSAGE_CHILDREN)``: user and system time of every process of the tree. The wall
+  time is from the fork to the method's exit: the launcher's own start-up is the harness's.
 - SIGTERM (the harness's timeout) kills the tree the same way, then writes the numbers.
 
 It writes the numbers to USAGE_JSON, then exits with the method's status.
@@ -137,6 +138,7 @@ def main() -> int:
         kill_tree()
 
     signal.signal(signal.SIGTERM, on_term)
+    started = time.monotonic()
     pid = os.fork()
     if pid == 0:
         signal.signal(signal.SIGTERM, signal.SIG_DFL)
@@ -149,11 +151,14 @@ def main() -> int:
     sampler = Sampler()
     sampler.start()
     _, status = os.waitpid(pid, 0)
+    # The method's own wall time: from its fork to its exit, not this launcher's start-up.
+    wall_s = time.monotonic() - started
     reap_all()
     sampler.stop.set()
     sampler.join(1.0)
     children = resource.getrusage(resource.RUSAGE_CHILDREN)
     record = {
+        "wall_s": wall_s,
         "user_s": children.ru_utime,
         "sys_s": children.ru_stime,
         "max_rss_kib": children.ru_maxrss,

@@ -2,7 +2,8 @@
 
 What the numbers mean (measured by :mod:`dynbench.adapters.launcher`, not by the harness):
 
-- ``wall_s``: from starting the launcher to the end of the whole tree, as the harness sees it.
+- ``wall_s``: from forking the method to its exit, measured by the launcher (its own start-up is
+  the harness's time); the outer time when the launcher was killed before it could report.
 - ``user_s`` / ``sys_s``: CPU time of every process of the method's tree (children of children,
   and orphans re-parented to the launcher, included).
 - ``max_rss_bytes``: peak resident memory of the tree: the larger of the peak of the *sum* of
@@ -183,7 +184,9 @@ def run_process(
     return ProcessResult(
         returncode=None if timed_out else proc.returncode,
         timed_out=timed_out,
-        wall_s=wall,
+        # The launcher's start-up (a Python interpreter, ~30 ms) is the harness's time, not the
+        # method's; without the launcher's numbers (killed first) the outer time is all there is.
+        wall_s=float(usage.get("wall_s", wall)),
         user_s=float(usage["user_s"]),
         sys_s=float(usage["sys_s"]),
         max_rss_bytes=max(largest, sampled),

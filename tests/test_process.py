@@ -64,6 +64,16 @@ def test_cpu_time_and_peak_memory_are_measured(tmp_path: Path):
     assert result.wall_s >= 1.0
 
 
+def test_wall_time_is_the_methods_own_not_the_launchers(tmp_path):
+    """From the method's fork to its exit: the launcher's interpreter start-up stays out of it,
+    so it is below what the harness sees around the launcher, and no shorter than the method."""
+    started = time.perf_counter()
+    result = run_process(["sleep", "0.3"], cwd=tmp_path, log_path=tmp_path / "log.txt", timeout_s=60)
+    outer = time.perf_counter() - started
+    assert result.returncode == 0
+    assert 0.3 <= result.wall_s < outer
+
+
 def _alive(pid: int) -> bool:
     try:
         os.kill(pid, 0)
