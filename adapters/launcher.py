@@ -8,25 +8,28 @@ It exists for honest resource numbers of the method's whole process tree:
 - It makes itself a *child subreaper* (``PR_SET_CHILD_SUBREAPER``): a descendant whose parent
   exits (a daemonised helper, a worker pool left behind) is re-parented to the launcher instead of
   init, so the launcher reaps it and its CPU time is counted.
-- A sampler thread sums the resident memory of every live process of the tree (found through
-  ``/proc/PID/task/*/children``) every ``SAMPLE_INTERVAL_S``; the peak of that sum is the tree's
-  peak memory. The kernel's exact per-process peak (``ru_maxrss`` of the largest descendant) is
+- While the method runs, the launcher sums the resident memory of every live process of the tree
+  (found through ``/proc/PID/task/*/children``) every ``SAMPLE_INTERVAL_S``, and wakes the moment
+  the method exits (a pidfd); the peak of that sum is the tree's peak memory. The kernel's exact per-process peak (``ru_maxrss`` of the largest descendant) is
   reported too; the harness reports the larger of the two.
 - When the method exits, every descendant still running is killed and reaped, and the CPU time is
   ``getrusage(RUSAGE_CHILDREN)``: user and system time of every process of the tree. The wall
   time is from the fork to the method's exit: the launcher's own start-up is the harness's.
 - SIGTERM (the harness's timeout) kills the tree the same way, then writes the numbers.
 
-It writes the numbers to USAGE_JSON, then exits with the method's status.
+It writes the numbers to USAGE_JSON, then exits with the method's status. Its own start-up is
+harness time in every run, so it imports only what it must (no ``json``, ``threading`` or ``enum``).
 """
 
-import json
 import os
 import resource
-import signal
+import select
 import sys
-import threading
 import time
+
+# The signal module's C core: the module itself only adds enums, and importing enum costs every
+# run 6 ms.
+import _signal as signal
 
 SAMPLE_INTERVAL_S = 0.02
 PR_SET_CHILD_SUBREAPER = 36
@@ -79,30 +82,53 @@ def _rss_bytes(pid: int) -> int:
         return 0
 
 
-class Sampler(threading.Thread):
-    """Samples the tree's summed RSS; also notices when the harness above us has died."""
+class Sampler:
+    """The tree's summed RSS, sampled; also notices when the harness above us has died."""
 
     def __init__(self) -> None:
-        super().__init__(daemon=True)
         self.peak = 0
         self.samples = 0
         self.orphaned = False
-        self.stop = threading.Event()
         self.parent = os.getppid()
 
-    def run(self) -> None:
-        while not self.stop.is_set():
-            # The method runs in its own session, so a killed harness (a SIGKILLed Dask worker,
-            # say) would leave it running; polling our parent works where PR_SET_PDEATHSIG
-            # would not (it fires when the parent *thread* ends, and the harness starts
-            # methods from worker threads).
-            if os.getppid() != self.parent:
-                self.orphaned = True
-                kill_tree()
-            total = sum(_rss_bytes(pid) for pid in descendants())
-            self.peak = max(self.peak, total)
-            self.samples += 1
-            self.stop.wait(SAMPLE_INTERVAL_S)
+    def sample(self) -> None:
+        # The method runs in its own session, so a killed harness (a SIGKILLed Dask worker, say)
+        # would leave it running; polling our parent works where PR_SET_PDEATHSIG would not (it
+        # fires when the parent *thread* ends, and the harness starts methods from worker threads).
+        if os.getppid() != self.parent:
+            self.orphaned = True
+            kill_tree()
+        total = sum(_rss_bytes(pid) for pid in descendants())
+        self.peak = max(self.peak, total)
+        self.samples += 1
+
+
+def wait_sampling(pid: int, sampler: Sampler) -> int:
+    """Sample every SAMPLE_INTERVAL_S until ``pid`` exits; its wait status."""
+    try:
+        exited = os.pidfd_open(pid)
+    except (AttributeError, OSError):  # before Linux 5.3 / Python 3.9: poll
+        exited = None
+    while True:
+        sampler.sample()
+        if exited is not None:
+            if select.select([exited], [], [], SAMPLE_INTERVAL_S)[0]:
+                break
+        else:
+            done, status = os.waitpid(pid, os.WNOHANG)
+            if done:
+                return status
+            time.sleep(SAMPLE_INTERVAL_S)
+    os.close(exited)
+    return os.waitpid(pid, 0)[1]
+
+
+def to_json(record: dict) -> str:
+    """A flat record of numbers and booleans as JSON (the json module costs every run 7 ms)."""
+    def value(v):
+        return ("true" if v else "false") if isinstance(v, bool) else repr(v)
+
+    return "{" + ", ".join(f'"{key}": {value(v)}' for key, v in record.items()) + "}"
 
 
 def kill_tree() -> None:
@@ -149,13 +175,10 @@ def main() -> int:
             sys.stderr.flush()
             os._exit(127)
     sampler = Sampler()
-    sampler.start()
-    _, status = os.waitpid(pid, 0)
+    status = wait_sampling(pid, sampler)
     # The method's own wall time: from its fork to its exit, not this launcher's start-up.
     wall_s = time.monotonic() - started
     reap_all()
-    sampler.stop.set()
-    sampler.join(1.0)
     children = resource.getrusage(resource.RUSAGE_CHILDREN)
     record = {
         "wall_s": wall_s,
@@ -168,7 +191,7 @@ def main() -> int:
         "terminated": bool(terminated),
     }
     with open(usage_path + ".tmp", "w") as handle:
-        json.dump(record, handle)
+        handle.write(to_json(record))
     os.replace(usage_path + ".tmp", usage_path)
     code = os.waitstatus_to_exitcode(status)
     return code if code >= 0 else 128 - code

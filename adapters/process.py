@@ -21,6 +21,7 @@ from __future__ import annotations
 import collections
 import json
 import os
+import select
 import signal
 import subprocess
 import sys
@@ -160,15 +161,27 @@ def run_process(
     timed_out = False
     deadline = started + timeout_s
     status = rusage = None
-    while True:
-        pid, status, rusage = os.wait4(proc.pid, os.WNOHANG)
-        if pid:
-            break
-        if time.perf_counter() >= deadline:
-            timed_out = True
-            status, rusage = _terminate(proc.pid)
-            break
-        time.sleep(0.005)
+    try:  # readable the moment the launcher exits: no polling delay at the end of every run
+        exited = os.pidfd_open(proc.pid)
+    except (AttributeError, OSError):
+        exited = None
+    try:
+        while True:
+            pid, status, rusage = os.wait4(proc.pid, os.WNOHANG)
+            if pid:
+                break
+            remaining = deadline - time.perf_counter()
+            if remaining <= 0:
+                timed_out = True
+                status, rusage = _terminate(proc.pid)
+                break
+            if exited is not None:
+                select.select([exited], [], [], min(remaining, 1.0))
+            else:
+                time.sleep(0.005)
+    finally:
+        if exited is not None:
+            os.close(exited)
     proc.returncode = os.waitstatus_to_exitcode(status)  # keep Popen from waiting again
     # Anything left in the group (the launcher has killed its tree already) would outlive it.
     _kill_group(proc.pid)
