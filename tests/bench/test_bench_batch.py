@@ -57,9 +57,10 @@ def test_harness_overhead_of_a_batch(benchmark, tmp_path):
         f"{result['fixed_s']:.2f} s"
     )
     assert result["runs"] == 15
-    # Measured on the 2-core dev machine (shared, load 0.7-1.8), 2026-12-14: 5.8 % and 6.7 % of a
-    # 50 s batch (scoring 1.3 s, staging etc. 0.55 s, start-up, pool and store 1.0-1.5 s), down from
-    # 7.3 s of harness (9.4 % of a 77 s batch) the same evening; the octomap builds got faster
-    # meanwhile, so the share fell less than the seconds. Target still 5 %; start-up (a worker
-    # importing scipy) is now the largest and the noisiest part.
+    # Measured on the 2-core dev machine, nothing else running, 2026-12-15: 5.2 % and 5.6 % of a
+    # 40-42 s batch (harness 2.1-2.35 s: scoring 0.8-0.9 s, staging etc. 0.7-0.8 s, start-up, pool
+    # and store 0.6 s). That counts the launcher's own start-up (21 ms a run) as harness time,
+    # which it had hidden in the methods' wall time before. Down from 7.3 s of harness (9.4 % of
+    # a 77 s batch) the evening before; the Octomap builds got faster meanwhile, so the share fell
+    # less than the seconds. Target still 5 %.
     assert result["overhead_share"] < 0.10
