@@ -38,3 +38,4 @@ endif()
 set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
 
 add_subdirectory(plugins)
+add_subdirectory(adapters/native)  # the harness's launcher (uses dynbench_install_binary)

@@ -32,6 +32,23 @@ from pathlib import Path
 from typing import Mapping, Sequence
 
 LAUNCHER = Path(__file__).with_name("launcher.py")
+#: The native launcher's name in the native bin folder (adapters/native/launcher.cpp).
+NATIVE_LAUNCHER = "dynbench_launcher"
+#: ``python``: use the Python launcher even where the native one is built (tests run both).
+LAUNCHER_ENV = "DYNBENCH_LAUNCHER"
+
+
+def launcher_command() -> list[str]:
+    """The launcher to put before a method's argv: the native one where the build installed it
+    (its start-up, harness time in every run, is ~1 ms against ~20 ms for an interpreter),
+    else ``launcher.py`` on this interpreter. Both write the same numbers."""
+    if os.environ.get(LAUNCHER_ENV) != "python":
+        from dynbench.harness.native import native_bin_dir
+
+        bin_dir = native_bin_dir()
+        if bin_dir is not None and (bin_dir / NATIVE_LAUNCHER).is_file():
+            return [str(bin_dir / NATIVE_LAUNCHER)]
+    return [sys.executable, "-I", "-S", str(LAUNCHER)]
 
 #: How much of the end of a method's log a failed run's record keeps.
 LOG_TAIL_BYTES = 4000
@@ -142,7 +159,7 @@ def run_process(
     read_fd, write_fd = os.pipe()
     try:
         proc = subprocess.Popen(
-            [sys.executable, "-I", "-S", str(LAUNCHER), str(usage_path), *argv],
+            [*launcher_command(), str(usage_path), *argv],
             cwd=cwd,
             env=dict(env) if env is not None else None,
             stdin=subprocess.DEVNULL,
@@ -150,10 +167,10 @@ def run_process(
             stderr=subprocess.STDOUT,
             start_new_session=True,
         )
-    except OSError as err:  # the interpreter itself could not start, or cwd is gone
+    except OSError as err:  # the launcher itself could not start, or cwd is gone
         os.close(read_fd)
         os.close(write_fd)
-        log_path.write_bytes(f"could not start {sys.executable!r}: {err}\n".encode())
+        log_path.write_bytes(f"could not start the launcher: {err}\n".encode())
         return ProcessResult(127, False, 0.0, 0.0, 0.0, 0, log_path)
     os.close(write_fd)
     log = CappedLog(read_fd, log_path, log_limit)

@@ -7,7 +7,23 @@ import sys
 import time
 from pathlib import Path
 
-from dynbench.adapters.process import run_process
+import pytest
+
+from dynbench.adapters.process import LAUNCHER_ENV, NATIVE_LAUNCHER, run_process
+from dynbench.harness.native import native_bin_dir
+
+
+@pytest.fixture(params=["native", "python"], autouse=True)
+def launcher(request, monkeypatch):
+    """Every test runs with both launchers: they must measure and behave alike."""
+    if request.param == "native":
+        bin_dir = native_bin_dir()
+        if bin_dir is None or not (bin_dir / NATIVE_LAUNCHER).is_file():
+            pytest.fail(f"{NATIVE_LAUNCHER} is not installed (bin dir: {bin_dir}); run `pip install -e .`")
+        monkeypatch.delenv(LAUNCHER_ENV, raising=False)
+    else:
+        monkeypatch.setenv(LAUNCHER_ENV, "python")
+    return request.param
 
 PY = sys.executable
 
