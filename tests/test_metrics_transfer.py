@@ -143,3 +143,22 @@ def test_an_index_without_its_points_serves_only_as_the_other_cloud():
     gt = np.zeros((4, 3), np.float32)
     with pytest.raises(ValueError, match="without its points"):
         removed_by_cleaned_map(gt, gt, 0.05, gt_cells=transfer_cell_index(gt, 0.05, per_point=False))
+
+
+@pytest.mark.parametrize("cell_m", [0.577, 0.1, 3.0])
+def test_the_dense_cube_bitmap_answers_as_the_sorted_keys(cell_m, monkeypatch):
+    """A small grid keeps its cubes as a bitmap too; the lookup must agree with the key search,
+    on points inside, on the grid's edges and outside it."""
+    import dynbench.plugins.metrics.transfer as transfer
+
+    rng = np.random.default_rng(7)
+    cloud = (rng.random((3000, 3)) * [20, 10, 3]).astype(np.float32)
+    others = np.vstack([(rng.random((5000, 3)) * [24, 14, 5] - 2).astype(np.float32), cloud[:50],
+                        cloud.min(axis=0)[None], cloud.max(axis=0)[None]])
+    dense = transfer.CellIndex(cloud, cell_m, per_point=False)
+    monkeypatch.setattr(transfer, "_DENSE_CUBES", 0)
+    keyed = transfer.CellIndex(cloud, cell_m, per_point=False)
+    assert dense._dense is not None and keyed._dense is None
+    got, expected = dense.shared_by(others), keyed.shared_by(others)
+    np.testing.assert_array_equal(got, expected)
+    assert expected[-52:-2].all() and 0 < expected[:5000].sum() < 5000  # the cloud's own points share

@@ -55,6 +55,9 @@ _AXIS_BITS = 21
 
 #: Up to this many sorted keys (512 KiB) are searched without sorting the needles first.
 _CACHE_RESIDENT_KEYS = 1 << 16
+#: A cloud whose grid has at most this many cubes (16 MiB of bools) also keeps them as a dense
+#: bitmap, for a lookup instead of a search (validation's 0.6 m cubes over a street: ~3 M).
+_DENSE_CUBES = 1 << 24
 
 
 def _cell_keys(xyz: np.ndarray, origin: np.ndarray, cell_m: float, inside: np.ndarray | None = None) -> np.ndarray:
@@ -125,7 +128,30 @@ class CellIndex:
             self.sorted_keys = keys[self.order]
         else:
             self._occupied_keys = _distinct(np.sort(keys))
+        self._dense = None
+        # The largest cube index, by the same arithmetic as every point's (monotonic in x).
+        dims = np.floor((high - low) * (1.0 / self.cell_m)).astype(np.int64) + 1
+        if not per_point and int(np.prod(dims)) <= _DENSE_CUBES:
+            self._dims = dims
+            self._dense = np.zeros(int(np.prod(dims)), dtype=bool)
+            self._dense[self._dense_index(xyz)[0]] = True
         self.usable = True
+
+    def _dense_index(self, xyz: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Each point's position in the dense bitmap, and whether its cube is in the grid at all;
+        the cube indices are computed exactly as :func:`_cell_keys` computes them."""
+        flat = np.zeros(len(xyz), dtype=np.int64)
+        inside = np.ones(len(xyz), dtype=bool)
+        column = np.empty(len(xyz), dtype=np.float64)
+        for axis in range(3):
+            np.subtract(xyz[:, axis], self.origin[axis], out=column)
+            column *= 1.0 / self.cell_m
+            np.floor(column, out=column)
+            inside &= (column >= 0) & (column < self._dims[axis])
+            np.clip(column, 0, self._dims[axis] - 1, out=column)
+            flat *= self._dims[axis]
+            flat += column.astype(np.int64)
+        return flat, inside
 
     @property
     def occupied_keys(self) -> np.ndarray:
@@ -169,6 +195,9 @@ class CellIndex:
         shares = np.zeros(len(other_xyz), dtype=bool)
         if not self.usable or len(other_xyz) == 0:
             return shares
+        if self._dense is not None:
+            flat, inside = self._dense_index(other_xyz)
+            return inside & self._dense[flat]
         keys, inside = self._keys_inside(other_xyz)
         occupied = self.occupied_keys
         if len(occupied) <= _CACHE_RESIDENT_KEYS:
