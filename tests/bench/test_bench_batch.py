@@ -57,10 +57,10 @@ def test_harness_overhead_of_a_batch(benchmark, tmp_path):
         f"{result['fixed_s']:.2f} s"
     )
     assert result["runs"] == 15
-    # Measured on the 2-core dev machine, nothing else running, 2026-12-15: 5.2 % and 5.6 % of a
-    # 40-42 s batch (harness 2.1-2.35 s: scoring 0.8-0.9 s, staging etc. 0.7-0.8 s, start-up, pool
-    # and store 0.6 s). That counts the launcher's own start-up (21 ms a run) as harness time,
-    # which it had hidden in the methods' wall time before. Down from 7.3 s of harness (9.4 % of
-    # a 77 s batch) the evening before; the Octomap builds got faster meanwhile, so the share fell
-    # less than the seconds. Target still 5 %.
+    # Measured on the 2-core dev machine, nothing else running, 2026-12-15, six runs after the
+    # native launcher and the dense cube bitmap: 4.5, 5.3, 4.6, 4.9, 5.1, 4.5 % of a 36-44 s batch
+    # (harness 1.7-2.2 s: scoring 0.74-0.94 s, staging etc. 0.39-0.48 s, start-up, pool and store
+    # 0.53-0.76 s). The launcher's start-up counts as harness time (it was hidden in the methods'
+    # wall time before 2026-12-15). From 7.3 s of harness (9.4 % of a 77 s batch) the evening
+    # before; the Octomap builds got faster meanwhile, so the share fell less than the seconds.
     assert result["overhead_share"] < 0.10
