@@ -57,10 +57,10 @@ def test_harness_overhead_of_a_batch(benchmark, tmp_path):
         f"{result['fixed_s']:.2f} s"
     )
     assert result["runs"] == 15
-    # Measured on the 2-core dev machine, nothing else running, 2026-12-15, six runs after the
-    # native launcher and the dense cube bitmap: 4.5, 5.3, 4.6, 4.9, 5.1, 4.5 % of a 36-44 s batch
-    # (harness 1.7-2.2 s: scoring 0.74-0.94 s, staging etc. 0.39-0.48 s, start-up, pool and store
-    # 0.53-0.76 s). The launcher's start-up counts as harness time (it was hidden in the methods'
+    # Measured on the 2-core dev machine, nothing else running, 2026-12-15, nine runs after the
+    # native launcher and the dense cube bitmap: 4.5, 5.3, 4.6, 4.9, 5.1, 4.5, 4.6, 4.8, 4.6 %
+    # (median 4.6 %) of a 32-44 s batch (harness 1.5-2.2 s: scoring 0.70-0.94 s, staging etc.
+    # 0.33-0.48 s, start-up, pool and store 0.47-0.76 s; the machine's speed drifts by 20 %). The launcher's start-up counts as harness time (it was hidden in the methods'
     # wall time before 2026-12-15). From 7.3 s of harness (9.4 % of a 77 s batch) the evening
     # before; the Octomap builds got faster meanwhile, so the share fell less than the seconds.
     assert result["overhead_share"] < 0.10
