@@ -88,7 +88,6 @@ class Sampler:
     def __init__(self) -> None:
         self.peak = 0
         self.samples = 0
-        self.orphaned = False
         self.parent = os.getppid()
 
     def sample(self) -> None:
@@ -96,7 +95,6 @@ class Sampler:
         # would leave it running; polling our parent works where PR_SET_PDEATHSIG would not (it
         # fires when the parent *thread* ends, and the harness starts methods from worker threads).
         if os.getppid() != self.parent:
-            self.orphaned = True
             kill_tree()
         total = sum(_rss_bytes(pid) for pid in descendants())
         self.peak = max(self.peak, total)

@@ -180,9 +180,9 @@ def test_nan_points_are_removed_not_cast(tmp_path):
 @pytest.mark.parametrize(
     ("params", "message"),
     [
-        ("prob_hit = 0.4", "prob_hit must be above 0.5"),
-        ("clamping_min = 0.6", "clamping_min must be below 0.5"),
-        ("resolution = -1.0", "resolution must be positive"),
+        ("prob_hit = 0.4", "parameter prob_hit: must be above 0.5"),
+        ("clamping_min = 0.6", "parameter clamping_min: must be below 0.5"),
+        ("resolution = -1.0", "parameter resolution: must be positive"),
         ("resolution = \"fine\"", "resolution"),
     ],
 )

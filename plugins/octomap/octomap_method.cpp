@@ -22,14 +22,10 @@ namespace dynbench::octomap_method {
 
 namespace {
 
-[[noreturn]] void bad_param(const Params& params, const std::string& problem) {
-  throw FileError(params.source(), problem);
-}
-
 double read_probability(const Params& params, const char* key, double fallback) {
   const double value = params.get_double(key, fallback);
   if (!(value > 0.0 && value < 1.0)) {
-    bad_param(params, std::string(key) + " must be in (0, 1), got " + std::to_string(value));
+    params.reject(key, "must be in (0, 1), got " + std::to_string(value));
   }
   return value;
 }
@@ -37,7 +33,7 @@ double read_probability(const Params& params, const char* key, double fallback) 
 double read_positive(const Params& params, const char* key, double fallback) {
   const double value = params.get_double(key, fallback);
   if (!(value > 0.0) || !std::isfinite(value)) {
-    bad_param(params, std::string(key) + " must be positive, got " + std::to_string(value));
+    params.reject(key, "must be positive, got " + std::to_string(value));
   }
   return value;
 }
@@ -55,16 +51,16 @@ Settings read_settings(const Params& params, Variant variant) {
   s.prob_miss = read_probability(params, "prob_miss", s.prob_miss);
   s.clamping_min = read_probability(params, "clamping_min", s.clamping_min);
   s.clamping_max = read_probability(params, "clamping_max", s.clamping_max);
-  if (!(s.prob_hit > 0.5)) bad_param(params, "prob_hit must be above 0.5 (a hit raises occupancy)");
-  if (!(s.prob_miss < 0.5)) bad_param(params, "prob_miss must be below 0.5 (a miss lowers occupancy)");
+  if (!(s.prob_hit > 0.5)) params.reject("prob_hit", "must be above 0.5 (a hit raises occupancy)");
+  if (!(s.prob_miss < 0.5)) params.reject("prob_miss", "must be below 0.5 (a miss lowers occupancy)");
   if (!(s.clamping_min < 0.5 && s.clamping_max > 0.5)) {
-    bad_param(params, "clamping_min must be below 0.5 and clamping_max above it");
+    params.reject("clamping_min", "must be below 0.5 and clamping_max above it");
   }
   const std::int64_t threads = params.get_int("threads", s.threads);
-  if (threads < 0 || threads > 256) bad_param(params, "threads must be in [0, 256] (0: all cores)");
+  if (threads < 0 || threads > 256) params.reject("threads", "must be in [0, 256] (0: all cores)");
   s.threads = static_cast<int>(threads);
   const std::int64_t prune = params.get_int("prune_interval", s.prune_interval);
-  if (prune < 0) bad_param(params, "prune_interval must be >= 0 (0: never prune)");
+  if (prune < 0) params.reject("prune_interval", "must be >= 0 (0: never prune)");
   s.prune_interval = static_cast<int>(prune);
 
   if (variant == Variant::ground || variant == Variant::ground_filter) {
@@ -74,11 +70,11 @@ Settings read_settings(const Params& params, Variant variant) {
     s.ground.ransac.angle_threshold =
         read_positive(params, "ground_angle_threshold", s.ground.ransac.angle_threshold);
     if (s.ground.ransac.angle_threshold >= M_PI / 2) {
-      bad_param(params, "ground_angle_threshold must be below pi/2");
+      params.reject("ground_angle_threshold", "must be below pi/2");
     }
     s.ground.plane_distance = read_positive(params, "ground_plane_distance", s.ground.plane_distance);
     const std::int64_t iterations = params.get_int("ransac_max_iterations", s.ground.ransac.max_iterations);
-    if (iterations < 1 || iterations > 1000000) bad_param(params, "ransac_max_iterations must be in [1, 1e6]");
+    if (iterations < 1 || iterations > 1000000) params.reject("ransac_max_iterations", "must be in [1, 1e6]");
     s.ground.ransac.max_iterations = static_cast<int>(iterations);
     const double height = params.get_double("sensor_height", -1.0);
     if (height >= 0) s.mount_height = height;
@@ -86,10 +82,10 @@ Settings read_settings(const Params& params, Variant variant) {
   if (variant == Variant::ground_filter) {
     s.filter_noise = true;
     const std::int64_t k = params.get_int("sor_mean_k", s.outliers.mean_k);
-    if (k < 1 || k > 10000) bad_param(params, "sor_mean_k must be in [1, 10000]");
+    if (k < 1 || k > 10000) params.reject("sor_mean_k", "must be in [1, 10000]");
     s.outliers.mean_k = static_cast<int>(k);
     s.outliers.std_multiplier = params.get_double("sor_std_multiplier", s.outliers.std_multiplier);
-    if (!std::isfinite(s.outliers.std_multiplier)) bad_param(params, "sor_std_multiplier must be finite");
+    if (!std::isfinite(s.outliers.std_multiplier)) params.reject("sor_std_multiplier", "must be finite");
   }
   return s;
 }

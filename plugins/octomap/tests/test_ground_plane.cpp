@@ -4,15 +4,10 @@
 #include <random>
 
 #include "ground_plane.hpp"
+#include "indices.hpp"
 
 namespace dynbench::octomap_method {
 namespace {
-
-std::vector<std::uint32_t> all_indices(std::size_t n) {
-  std::vector<std::uint32_t> indices(n);
-  for (std::uint32_t i = 0; i < n; ++i) indices[i] = i;
-  return indices;
-}
 
 // A square patch of `n` points on the plane through `center` tilted by `tilt` radians about x,
 // each offset from the plane by up to `noise` metres.

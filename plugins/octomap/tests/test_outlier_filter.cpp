@@ -5,15 +5,10 @@
 #include <random>
 
 #include "outlier_filter.hpp"
+#include "indices.hpp"
 
 namespace dynbench::octomap_method {
 namespace {
-
-std::vector<std::uint32_t> all_indices(std::size_t n) {
-  std::vector<std::uint32_t> indices(n);
-  for (std::uint32_t i = 0; i < n; ++i) indices[i] = i;
-  return indices;
-}
 
 // PCL's definition, by brute force.
 std::vector<std::uint8_t> reference(const std::vector<Eigen::Vector3f>& points, int k, double multiplier) {
