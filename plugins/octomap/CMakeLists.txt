@@ -1,6 +1,5 @@
 # Octomap, Octomap w G, Octomap w GF: one library (the algorithm), three thin mains.
 find_package(octomap REQUIRED)
-find_package(nanoflann REQUIRED)
 find_package(OpenMP REQUIRED COMPONENTS CXX)
 # oneTBB's scalable allocator, for the binaries only: an octree is tens of millions of 16-byte
 # nodes and 64-byte child arrays, and glibc's malloc rounds those up to 32 and 80 bytes (its
@@ -10,6 +9,7 @@ find_package(TBB REQUIRED COMPONENTS tbbmalloc_proxy)
 add_library(dynbench_octomap_lib STATIC
   batch_update.cpp
   ground_plane.cpp
+  neighbour_distances.cpp
   outlier_filter.cpp
   octomap_method.cpp
 )
@@ -17,7 +17,7 @@ target_include_directories(dynbench_octomap_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DI
 # octomap's headers as system headers: their warnings are not ours to fix.
 target_include_directories(dynbench_octomap_lib SYSTEM PUBLIC ${OCTOMAP_INCLUDE_DIRS})
 target_link_libraries(dynbench_octomap_lib PUBLIC dynbench::common ${OCTOMAP_LIBRARIES}
-                      nanoflann::nanoflann OpenMP::OpenMP_CXX)
+                      OpenMP::OpenMP_CXX)
 
 foreach(binary dynbench_octomap dynbench_octomap_g dynbench_octomap_gf)
   string(REPLACE "dynbench_" "main_" source ${binary})

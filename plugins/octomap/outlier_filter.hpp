@@ -1,4 +1,4 @@
-// Statistical outlier removal (PCL's StatisticalOutlierRemoval, written with nanoflann): a point
+// Statistical outlier removal (PCL's StatisticalOutlierRemoval, on neighbour_distances.hpp): a point
 // is noise when the mean distance to its k nearest neighbours exceeds the mean of that quantity
 // over the cloud by more than `std_multiplier` standard deviations.
 #pragma once
