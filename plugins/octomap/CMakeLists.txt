@@ -8,12 +8,16 @@ find_package(TBB REQUIRED COMPONENTS tbbmalloc_proxy)
 
 add_library(dynbench_octomap_lib STATIC
   batch_update.cpp
+  float_kernels.cpp
   ground_plane.cpp
   neighbour_distances.cpp
   outlier_filter.cpp
   octomap_method.cpp
 )
 target_include_directories(dynbench_octomap_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+# The k-NN's portable and AVX2 kernels agree to the bit only if neither fuses a multiply and an
+# add (a build with -march=native would, by default).
+target_compile_options(dynbench_octomap_lib PRIVATE $<$<CXX_COMPILER_ID:GNU,Clang>:-ffp-contract=off>)
 # octomap's headers as system headers: their warnings are not ours to fix.
 target_include_directories(dynbench_octomap_lib SYSTEM PUBLIC ${OCTOMAP_INCLUDE_DIRS})
 target_link_libraries(dynbench_octomap_lib PUBLIC dynbench::common ${OCTOMAP_LIBRARIES}

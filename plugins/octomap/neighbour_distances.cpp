@@ -6,6 +6,8 @@
 #include <limits>
 #include <map>
 
+#include "float_kernels.hpp"
+
 namespace dynbench::octomap_method {
 
 namespace {
@@ -27,14 +29,18 @@ inline float squared_distance(const float q[3], float x, float y, float z) {
   return r;
 }
 
-// A kd-tree node in preorder: the left child is the next node, the right child's index is in
-// Tree::right_ (0 for a leaf). Each node keeps its points' exact bounding box: pruning by the
-// box, not by the split planes, skips more of the far side.
+// A kd-tree node in preorder, with its points' exact bounding box (pruning by the box, not by
+// the split planes, skips more of the far side). A leaf holds positions [begin, end) of the
+// leaf-ordered arrays (end > 0); an internal node has end == 0, its left child is the next node
+// and `begin` holds its right child's index.
 struct Node {
   float lo[3];
   float hi[3];
-  std::uint32_t begin;  // the node's points, a range of the leaf-ordered arrays
+  std::uint32_t begin;
   std::uint32_t end;
+
+  bool leaf() const { return end != 0; }
+  std::uint32_t right() const { return begin; }
 };
 
 // Squared distance from a query to a node's box (0 inside it).
@@ -58,23 +64,22 @@ inline bool ball_inside(const Node& node, const float q[3], float bound) {
   return true;
 }
 
-// Candidate neighbours of one query, as parallel arrays (the distance loops vectorize).
+// The squared distances to one query's candidate neighbours.
 struct Candidates {
-  std::vector<float> distance;          // squared
-  std::vector<std::uint32_t> position;  // leaf position
+  std::vector<float> distance;
   std::vector<float> scratch;
   std::size_t size = 0;
 
   explicit Candidates(std::size_t capacity) { reserve(capacity); }
 
+  // Room for `capacity` candidates, and the slack the kernels write past them.
   void reserve(std::size_t capacity) {
-    if (distance.size() >= capacity) return;
-    distance.resize(capacity);
-    position.resize(capacity);
-    scratch.resize(capacity);
+    if (distance.size() >= capacity + float_kernels::kOutSlack) return;
+    distance.resize(capacity + float_kernels::kOutSlack);
+    scratch.resize(capacity + float_kernels::kOutSlack);
   }
 
-  // The rank-th smallest squared distance (1-based, rank <= size).
+  // The rank-th smallest (1-based, rank <= size).
   float nth_smallest(std::size_t rank) {
     float* copy = scratch.data();
     std::copy(distance.begin(), distance.begin() + static_cast<std::ptrdiff_t>(size), copy);
@@ -85,48 +90,54 @@ struct Candidates {
   // The rank-th smallest, where the previous query's (`hint`) says where to look: one counting
   // pass over a ladder of thresholds around it (the answer is usually within 30 % of it) finds
   // the step it is in, and only the few candidates in that step are selected among.
-  float nth_smallest_near(std::size_t rank, float hint) {
-    constexpr float kSteps[] = {0.7f, 0.8f, 0.9f, 1.0f, 1.1f, 1.2f, 1.3f};
-    constexpr std::size_t kStepCount = sizeof kSteps / sizeof kSteps[0];
-    std::size_t below[kStepCount];
-    for (std::size_t s = 0; s < kStepCount; ++s) {
-      const float limit = kSteps[s] * hint;
-      std::size_t count = 0;
-      for (std::size_t i = 0; i < size; ++i) count += distance[i] < limit;
-      below[s] = count;
-    }
+  float nth_smallest_near(std::size_t rank, float hint, const float_kernels::Kernels& kernels) {
+    constexpr float kSteps[8] = {0.6f, 0.7f, 0.8f, 0.9f, 1.0f, 1.1f, 1.2f, 1.3f};
+    float limits[8];
+    for (std::size_t s = 0; s < 8; ++s) limits[s] = kSteps[s] * hint;
+    std::uint32_t below[8];
+    kernels.count_below_each(distance.data(), size, limits, below);
     std::size_t step = 0;
-    while (step < kStepCount && below[step] < rank) ++step;
-    const float lower = step == 0 ? -kInfinity : kSteps[step - 1] * hint;
-    const float upper = step == kStepCount ? kInfinity : kSteps[step] * hint;
+    while (step < 8 && below[step] < rank) ++step;
+    const float lower = step == 0 ? -kInfinity : limits[step - 1];
+    const float upper = step == 8 ? kInfinity : limits[step];
     const std::size_t skipped = step == 0 ? 0 : below[step - 1];
     float* band = scratch.data();
-    std::size_t in_band = 0;
-    for (std::size_t i = 0; i < size; ++i) {
-      band[in_band] = distance[i];
-      in_band += distance[i] >= lower && distance[i] < upper;
-    }
+    const std::size_t in_band = kernels.append_in_range(distance.data(), size, lower, upper, band);
     const std::size_t rank_in_band = rank - skipped;
     std::nth_element(band, band + (rank_in_band - 1), band + in_band);
     return band[rank_in_band - 1];
   }
 
-  // Keeps the `keep` nearest (those below the keep-th smallest distance, then as many at it as
-  // needed); returns that distance.
-  float keep_nearest(std::size_t keep) {
-    const float threshold = nth_smallest(keep);
-    std::size_t below = 0;
-    for (std::size_t i = 0; i < size; ++i) below += distance[i] < threshold;
-    std::size_t ties = keep - below, out = 0;
-    for (std::size_t i = 0; i < size; ++i) {
-      const bool tie = distance[i] == threshold && ties > 0;
-      ties -= tie;
-      distance[out] = distance[i];
-      position[out] = position[i];
-      out += distance[i] < threshold || tie;
-    }
-    size = out;
-    return threshold;
+  // Keeps the `keep` smallest; returns the largest of them.
+  float keep_smallest(std::size_t keep) {
+    float* d = distance.data();
+    std::nth_element(d, d + (keep - 1), d + size);
+    size = keep;
+    return d[keep - 1];
+  }
+};
+
+// Leaves near one leaf, for its queries: their boxes as coordinate arrays (one vector pass
+// tests them all against a query) and their point ranges.
+struct LeafList {
+  std::vector<float> lo[3], hi[3];
+  std::vector<std::uint32_t> begin, end;
+  std::vector<float> reach;  // per query: squared distance to each box
+  float radius = -1.0f;      // squared: holds every leaf within sqrt(radius) of the leaf's box
+
+  std::size_t size() const { return begin.size(); }
+  void clear() {
+    for (int d = 0; d < 3; ++d) lo[d].clear(), hi[d].clear();
+    begin.clear();
+    end.clear();
+  }
+  void add(const Node& node) {
+    for (int d = 0; d < 3; ++d) lo[d].push_back(node.lo[d]), hi[d].push_back(node.hi[d]);
+    begin.push_back(node.begin);
+    end.push_back(node.end);
+  }
+  float_kernels::BoxArrays boxes() const {
+    return {{lo[0].data(), lo[1].data(), lo[2].data()}, {hi[0].data(), hi[1].data(), hi[2].data()}};
   }
 };
 
@@ -144,7 +155,6 @@ class Tree {
     }
     count_nodes(n);
     nodes_.resize(node_counts_.at(n));
-    right_.resize(nodes_.size());
     parent_.resize(nodes_.size());
     const auto build = [this, &entries](auto& self, std::uint32_t begin, std::uint32_t end, std::size_t index,
                                         int depth) -> void {
@@ -157,11 +167,10 @@ class Tree {
           node.hi[d] = std::max(node.hi[d], entries[i].xyz[d]);
         }
       }
-      node.begin = begin;
-      node.end = end;
       const std::uint32_t count = end - begin;
       if (count <= kLeafSize) {
-        right_[index] = 0;
+        node.begin = begin;
+        node.end = end;
         return;
       }
       int axis = 0;
@@ -173,7 +182,8 @@ class Tree {
                        [axis](const Entry& a, const Entry& b) { return a.xyz[axis] < b.xyz[axis]; });
       const std::size_t left = index + 1;
       const std::size_t right = left + node_counts_.at(count / 2);
-      right_[index] = static_cast<std::uint32_t>(right);
+      node.begin = static_cast<std::uint32_t>(right);
+      node.end = 0;
       parent_[left] = parent_[right] = static_cast<std::uint32_t>(index);
       if (depth < kTaskDepth) {
 #pragma omp task
@@ -200,7 +210,7 @@ class Tree {
       original_[i] = entries[i].id;
     }
     for (std::size_t i = 0; i < nodes_.size(); ++i) {
-      if (right_[i] == 0) leaves_.push_back(static_cast<std::uint32_t>(i));
+      if (nodes_[i].leaf()) leaves_.push_back(static_cast<std::uint32_t>(i));
     }
   }
 
@@ -213,12 +223,53 @@ class Tree {
   const std::vector<std::uint32_t>& leaves() const { return leaves_; }
   const Node& node(std::size_t index) const { return nodes_[index]; }
 
-  // Candidates: every point whose squared distance to q is below `bound`. While more than
-  // `limit` are held, only the `keep` nearest are kept and the bound drops to the farthest of
-  // those (later points must beat it): the `keep` smallest distances survive either way.
+  // Fills `list` with every leaf whose box comes within sqrt(radius) of the box of `leaf`: for
+  // each point of `leaf` (inside that box), every leaf within sqrt(radius) of the point.
+  void leaves_near(std::uint32_t leaf, float radius, LeafList& list) const {
+    list.clear();
+    list.radius = radius;
+    const Node& box = nodes_[leaf];
+    std::uint32_t stack[2 * 64];
+    std::size_t depth = 0;
+    stack[depth++] = 0;
+    while (depth > 0) {
+      const Node& node = nodes_[stack[--depth]];
+      float r = 0.0f;
+      for (int d = 0; d < 3; ++d) {
+        const float gap = std::max(std::max(node.lo[d] - box.hi[d], box.lo[d] - node.hi[d]), 0.0f);
+        r += gap * gap;
+      }
+      if (!(r < radius)) continue;
+      if (node.leaf()) {
+        list.add(node);
+      } else {
+        stack[depth++] = node.right();
+        stack[depth++] = static_cast<std::uint32_t>(&node - nodes_.data()) + 1;
+      }
+    }
+    list.reach.resize(list.size());
+  }
+
+  // As collect(), over the leaves of `list` (made for q's leaf with a radius >= bound).
+  void collect_listed(const float q[3], float bound, std::size_t keep, std::size_t limit,
+                      const float_kernels::Kernels& kernels, LeafList& list, Candidates& found) const {
+    found.size = 0;
+    kernels.box_distances(list.boxes(), list.size(), q, list.reach.data());
+    for (std::size_t i = 0; i < list.size(); ++i) {
+      if (!(list.reach[i] < bound)) continue;
+      found.size += kernels.append_distances_below(x_.data() + list.begin[i], y_.data() + list.begin[i],
+                                                   z_.data() + list.begin[i], list.end[i] - list.begin[i], q,
+                                                   bound, found.distance.data() + found.size);
+      if (found.size > limit) bound = found.keep_smallest(keep);
+    }
+  }
+
+  // The squared distances to q below `bound`. While more than `limit` are held, only the `keep`
+  // smallest are kept and the bound drops to the largest of those (later points must beat it):
+  // the `keep` smallest survive either way.
   // `leaf` is q's own leaf: the search starts at its lowest ancestor that holds the whole ball.
   void collect(const float q[3], std::uint32_t leaf, float bound, std::size_t keep, std::size_t limit,
-               Candidates& found) const {
+               const float_kernels::Kernels& kernels, Candidates& found) const {
     found.size = 0;
     std::uint32_t start = leaf;
     while (start != 0 && !ball_inside(nodes_[start], q, bound)) start = parent_[start];
@@ -230,8 +281,9 @@ class Tree {
     while (depth > 0) {
       const auto [index, reach] = stack[--depth];
       if (!(reach < bound)) continue;
-      const std::uint32_t right = right_[index];
-      if (right != 0) {
+      const Node& node = nodes_[index];
+      if (!node.leaf()) {
+        const std::uint32_t right = node.right();
         const float left_reach = box_distance(nodes_[index + 1], q);
         const float right_reach = box_distance(nodes_[right], q);
         // The nearer child is searched first: it lowers the bound for the other.
@@ -244,23 +296,10 @@ class Tree {
         }
         continue;
       }
-      const Node& node = nodes_[index];
-      const std::uint32_t count = node.end - node.begin;
-      const float* xs = x_.data() + node.begin;
-      const float* ys = y_.data() + node.begin;
-      const float* zs = z_.data() + node.begin;
-      float squared[kLeafSize];
-      for (std::uint32_t j = 0; j < count; ++j) squared[j] = squared_distance(q, xs[j], ys[j], zs[j]);
-      std::size_t size = found.size;
-      float* distance = found.distance.data();
-      std::uint32_t* position = found.position.data();
-      for (std::uint32_t j = 0; j < count; ++j) {
-        distance[size] = squared[j];
-        position[size] = node.begin + j;
-        size += squared[j] < bound;
-      }
-      found.size = size;
-      if (size > limit) bound = found.keep_nearest(keep);
+      found.size += kernels.append_distances_below(x_.data() + node.begin, y_.data() + node.begin,
+                                                   z_.data() + node.begin, node.end - node.begin, q, bound,
+                                                   found.distance.data() + found.size);
+      if (found.size > limit) bound = found.keep_smallest(keep);
     }
   }
 
@@ -277,7 +316,6 @@ class Tree {
 
   std::map<std::size_t, std::size_t> node_counts_;
   std::vector<Node> nodes_;
-  std::vector<std::uint32_t> right_;
   std::vector<std::uint32_t> parent_;
   std::vector<std::uint32_t> leaves_;
   std::vector<float> x_, y_, z_;         // the points in leaf order
@@ -299,77 +337,78 @@ std::vector<double> mean_neighbour_distances(const std::vector<Eigen::Vector3f>&
   const std::vector<std::uint32_t>& leaves = tree.leaves();
   const std::int64_t leaf_count = static_cast<std::int64_t>(leaves.size());
 
-  // The search needs a bound on the query's (k + 1)-th nearest squared distance. Two are
-  // exact: the farthest of its distances to any k + 1 distinct points, here the previous
-  // query's k + 1 nearest (the previous point in leaf order, usually centimetres away) or the
-  // k + 1 points around it in leaf order. Tighter, and usually right, is the previous query's
-  // own (k + 1)-th distance grown by 40 %; when fewer than k + 1 points lie within that, the
-  // search is repeated with the exact bound. Either way what is found is exact: every point
-  // below a bound that at least k + 1 points are below.
+  // Each search takes the points below a bound on the query's (k + 1)-th nearest squared
+  // distance; when fewer than k + 1 are below it, the bound was too low and the search is
+  // repeated with a larger one. What is found is exact either way: every point below a bound
+  // that at least k + 1 points are below. The bounds, tightest first:
+  // - the previous query's (k + 1)-th distance grown by 40 % (the previous point in leaf order
+  //   is usually centimetres away): too low for ~6 % of queries;
+  // - the triangle inequality: the previous query's k + 1 nearest lie within its (k + 1)-th
+  //   distance plus the step between the two (with a margin for float rounding);
+  // - for a chunk's first query, the farthest of its distances to the k + 1 points around it in
+  //   leaf order;
+  // - infinity (only when squared distances overflow).
   constexpr float kGuessGrowth = 1.4f;
+  // A leaf's queries search a list of the leaves near it, made once per leaf for bounds up to
+  // this much above the guess before it (larger ones walk the tree).
+  constexpr float kListMargin = 2.0f;
   constexpr std::int64_t kLeavesPerChunk = 16;  // queries go in chunks of whole leaves
+  const float_kernels::Kernels& kernels = float_kernels::best();
 #pragma omp parallel
   {
     Candidates found(limit + kLeafSize);
-    std::vector<std::uint32_t> previous;  // the previous query's k + 1 nearest (leaf positions)
-    float previous_threshold = 0.0f;
-    const auto exact_bound = [&](const float query[3], std::size_t q) {
-      float bound = kInfinity;
-      if (!previous.empty()) {
-        bound = 0.0f;
-        for (const std::uint32_t j : previous) bound = std::max(bound, squared_distance(query, xs[j], ys[j], zs[j]));
-      }
+    LeafList near;
+    const auto window_bound = [&](const float query[3], std::size_t q) {
       const std::size_t window = std::min(q - std::min(q, k / 2), n - want);
-      float from_window = 0.0f;
-      for (std::size_t j = window; j < window + want; ++j) {
-        from_window = std::max(from_window, squared_distance(query, xs[j], ys[j], zs[j]));
-      }
-      // Nudged up one ulp: the search takes points strictly below its bound.
-      return std::nextafter(std::min(bound, from_window), kInfinity);
+      float bound = 0.0f;
+      for (std::size_t j = window; j < window + want; ++j) bound = std::max(bound, squared_distance(query, xs[j], ys[j], zs[j]));
+      return std::nextafter(bound, kInfinity);  // the search takes points strictly below
     };
 #pragma omp for schedule(dynamic, 1)
     for (std::int64_t chunk = 0; chunk < leaf_count; chunk += kLeavesPerChunk) {
-      previous.clear();
+      float previous_threshold = -1.0f;  // none yet
+      std::uint32_t previous = 0;
+      near.clear();
+      near.radius = -1.0f;
       for (std::int64_t l = chunk; l < std::min(leaf_count, chunk + kLeavesPerChunk); ++l) {
         const std::uint32_t leaf = leaves[static_cast<std::size_t>(l)];
+        if (previous_threshold >= 0.0f) tree.leaves_near(leaf, previous_threshold * kGuessGrowth * kListMargin, near);
         for (std::uint32_t q = tree.node(leaf).begin; q < tree.node(leaf).end; ++q) {
           const float query[3] = {xs[q], ys[q], zs[q]};
-          if (previous.empty()) {
-            tree.collect(query, leaf, exact_bound(query, q), want, limit, found);
+          if (previous_threshold < 0.0f) {
+            tree.collect(query, leaf, window_bound(query, q), want, limit, kernels, found);
           } else {
-            tree.collect(query, leaf, previous_threshold * kGuessGrowth, want, limit, found);
-            if (found.size < want) tree.collect(query, leaf, exact_bound(query, q), want, limit, found);
+            const float guess = previous_threshold * kGuessGrowth;
+            if (guess <= near.radius) {
+              tree.collect_listed(query, guess, want, limit, kernels, near, found);
+            } else {
+              tree.collect(query, leaf, guess, want, limit, kernels, found);
+            }
+            if (found.size < want) {
+              const double step = std::sqrt(static_cast<double>(squared_distance(query, xs[previous], ys[previous], zs[previous])));
+              const double reach = (std::sqrt(static_cast<double>(previous_threshold)) + step) * (1.0 + 1e-5);
+              tree.collect(query, leaf, static_cast<float>(reach * reach), want, limit, kernels, found);
+            }
           }
           if (found.size < want) {
-            // Only when squared distances overflow to infinity: every point is a candidate.
             found.reserve(n);
-            for (std::size_t j = 0; j < n; ++j) {
-              found.distance[j] = squared_distance(query, xs[j], ys[j], zs[j]);
-              found.position[j] = static_cast<std::uint32_t>(j);
-            }
+            for (std::size_t j = 0; j < n; ++j) found.distance[j] = squared_distance(query, xs[j], ys[j], zs[j]);
             found.size = n;
           }
-          const std::size_t m = found.size;
-          const float* d = found.distance.data();
-          const float threshold = previous.empty() ? found.nth_smallest(want) : found.nth_smallest_near(want, previous_threshold);
+          const float threshold =
+              previous_threshold < 0.0f ? found.nth_smallest(want) : found.nth_smallest_near(want, previous_threshold, kernels);
           // The sum over the k + 1 nearest: those below the threshold, and as many at it as
-          // make up k + 1. Every candidate at or below it bounds the next query.
-          std::size_t below = 0, at_most = 0;
-          float* nearest = found.scratch.data();
-          previous.resize(m);
-          for (std::size_t i = 0; i < m; ++i) {
-            nearest[below] = d[i];
-            below += d[i] < threshold;
-            previous[at_most] = found.position[i];
-            at_most += d[i] <= threshold;
-          }
-          previous.resize(at_most);
+          // make up k + 1.
+          const float* nearest = found.scratch.data();
+          const std::size_t below =
+              kernels.append_in_range(found.distance.data(), found.size, -kInfinity, threshold, found.scratch.data());
           // Two running sums: the square roots overlap (a fixed order all the same).
           double sums[2] = {0.0, 0.0};
           for (std::size_t i = 0; i < below; ++i) sums[i & 1] += std::sqrt(static_cast<double>(nearest[i]));
           const double sum = sums[0] + sums[1] + static_cast<double>(want - below) * std::sqrt(static_cast<double>(threshold));
-          previous_threshold = threshold;
           mean_distance[tree.original(q)] = sum / static_cast<double>(k);
+          previous_threshold = threshold;
+          previous = q;
         }
       }
     }
