@@ -12,8 +12,8 @@ namespace dynbench::octomap_method {
 
 namespace {
 
-// Leaf size: leaves hold 17-32 points (median splits). Leaves of 9-16 were 10 % slower on
-// 126 k-point scans; 33-64 the same.
+// Leaf size: leaves hold 17-32 points (median splits). On 126 k-point scans, leaves of 9-16
+// were 10 % slower and leaves of 33-64 as fast.
 constexpr std::size_t kLeafSize = 32;
 // Tree levels built as separate OpenMP tasks (2^4 subtrees: enough to keep both cores busy).
 constexpr int kTaskDepth = 4;
@@ -324,7 +324,8 @@ class Tree {
 
 }  // namespace
 
-std::vector<double> mean_neighbour_distances(const std::vector<Eigen::Vector3f>& points, std::size_t k) {
+std::vector<double> mean_neighbour_distances(const std::vector<Eigen::Vector3f>& points, std::size_t k,
+                                             const float_kernels::Kernels& kernels) {
   const std::size_t n = points.size();
   std::vector<double> mean_distance(n, 0.0);
   if (k == 0 || n <= k) return mean_distance;
@@ -353,7 +354,6 @@ std::vector<double> mean_neighbour_distances(const std::vector<Eigen::Vector3f>&
   // this much above the guess before it (larger ones walk the tree).
   constexpr float kListMargin = 2.0f;
   constexpr std::int64_t kLeavesPerChunk = 16;  // queries go in chunks of whole leaves
-  const float_kernels::Kernels& kernels = float_kernels::best();
 #pragma omp parallel
   {
     Candidates found(limit + kLeafSize);
@@ -378,7 +378,8 @@ std::vector<double> mean_neighbour_distances(const std::vector<Eigen::Vector3f>&
           if (previous_threshold < 0.0f) {
             tree.collect(query, leaf, window_bound(query, q), want, limit, kernels, found);
           } else {
-            const float guess = previous_threshold * kGuessGrowth;
+            // Nudged up: a query among duplicates (threshold 0) must still take those at 0.
+            const float guess = std::nextafter(previous_threshold * kGuessGrowth, kInfinity);
             if (guess <= near.radius) {
               tree.collect_listed(query, guess, want, limit, kernels, near, found);
             } else {
@@ -387,7 +388,8 @@ std::vector<double> mean_neighbour_distances(const std::vector<Eigen::Vector3f>&
             if (found.size < want) {
               const double step = std::sqrt(static_cast<double>(squared_distance(query, xs[previous], ys[previous], zs[previous])));
               const double reach = (std::sqrt(static_cast<double>(previous_threshold)) + step) * (1.0 + 1e-5);
-              tree.collect(query, leaf, static_cast<float>(reach * reach), want, limit, kernels, found);
+              tree.collect(query, leaf, std::nextafter(static_cast<float>(reach * reach), kInfinity), want, limit,
+                           kernels, found);
             }
           }
           if (found.size < want) {

@@ -31,13 +31,17 @@ std::vector<double> brute_force(const std::vector<Eigen::Vector3f>& points, std:
   return mean;
 }
 
-// The sums run in another order than the brute force's: equal to a few ulps.
+// The sums run in another order than the brute force's: equal to a few ulps. Both kernel
+// builds (where the CPU has AVX2) give the same bits.
 void expect_matches(const std::vector<Eigen::Vector3f>& points, std::size_t k) {
   const std::vector<double> expected = brute_force(points, k);
-  const std::vector<double> got = mean_neighbour_distances(points, k);
+  const std::vector<double> got = mean_neighbour_distances(points, k, float_kernels::portable());
   ASSERT_EQ(got.size(), expected.size());
   for (std::size_t i = 0; i < points.size(); ++i) {
     ASSERT_NEAR(got[i], expected[i], 1e-12 * std::max(1.0, expected[i])) << "point " << i << ", k " << k;
+  }
+  if (const float_kernels::Kernels* avx2 = float_kernels::avx2()) {
+    EXPECT_EQ(mean_neighbour_distances(points, k, *avx2), got) << "k " << k;
   }
 }
 
