@@ -16,10 +16,7 @@ std::size_t append_distances_below_portable(const float* xs, const float* ys, co
                                             const float q[3], float bound, float* out) {
   std::size_t size = 0;
   for (std::size_t i = 0; i < count; ++i) {
-    const float dx = q[0] - xs[i], dy = q[1] - ys[i], dz = q[2] - zs[i];
-    float r = dx * dx;
-    r += dy * dy;
-    r += dz * dz;
+    const float r = squared_distance(q, xs[i], ys[i], zs[i]);
     out[size] = r;
     size += r < bound;
   }
@@ -111,6 +108,7 @@ DYNBENCH_AVX2 std::size_t append_distances_below_avx2(const float* xs, const flo
       z = _mm256_maskload_ps(zs + i, lanes);
       valid = (1u << (count - i)) - 1;
     }
+    // squared_distance(), eight at a time.
     const __m256 dx = _mm256_sub_ps(qx, x), dy = _mm256_sub_ps(qy, y), dz = _mm256_sub_ps(qz, z);
     __m256 r = _mm256_mul_ps(dx, dx);
     r = _mm256_add_ps(r, _mm256_mul_ps(dy, dy));

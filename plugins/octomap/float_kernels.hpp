@@ -9,11 +9,21 @@
 
 namespace dynbench::octomap_method::float_kernels {
 
+// The squared distance from q to (x, y, z) as every kernel computes it, ((dx*dx + dy*dy) + dz*dz)
+// in float: the order nanoflann's L2_Simple_Adaptor and PCL's FLANN sum it in.
+inline float squared_distance(const float q[3], float x, float y, float z) {
+  const float dx = q[0] - x, dy = q[1] - y, dz = q[2] - z;
+  float r = dx * dx;
+  r += dy * dy;
+  r += dz * dz;
+  return r;
+}
+
 // Extra floats past its end that an appending kernel may write into `out` (and leave garbage).
 constexpr std::size_t kOutSlack = 8;
 
-// Appends to `out` the squared distances from q to points [0, count) of the coordinate arrays,
-// ((dx*dx + dy*dy) + dz*dz) in float, that are below `bound`; returns how many.
+// Appends to `out` the squared distances from q to points [0, count) of the coordinate arrays
+// that are below `bound`; returns how many.
 using AppendDistancesBelow = std::size_t (*)(const float* xs, const float* ys, const float* zs,
                                              std::size_t count, const float q[3], float bound, float* out);
 // Appends to `out` the values of in[0, count) that are >= lower and < upper; returns how many.

@@ -19,15 +19,7 @@ constexpr std::size_t kLeafSize = 32;
 constexpr int kTaskDepth = 4;
 constexpr float kInfinity = std::numeric_limits<float>::infinity();
 
-// The float squared distance, summed in the order other k-NN code (nanoflann's
-// L2_Simple_Adaptor, PCL's FLANN) sums it.
-inline float squared_distance(const float q[3], float x, float y, float z) {
-  const float dx = q[0] - x, dy = q[1] - y, dz = q[2] - z;
-  float r = dx * dx;
-  r += dy * dy;
-  r += dz * dz;
-  return r;
-}
+using float_kernels::squared_distance;
 
 // A kd-tree node in preorder, with its points' exact bounding box (pruning by the box, not by
 // the split planes, skips more of the far side). A leaf holds positions [begin, end) of the
