@@ -342,8 +342,8 @@ std::vector<double> mean_neighbour_distances(const std::vector<Eigen::Vector3f>&
   //   leaf order;
   // - infinity (only when squared distances overflow).
   constexpr float kGuessGrowth = 1.4f;
-  // A leaf's queries search a list of the leaves near it, made once per leaf for bounds up to
-  // this much above the guess before it (larger ones walk the tree).
+  // A leaf's queries search a list of the leaves near it, made once per leaf for squared bounds
+  // up to this much above the guess before it (larger ones walk the tree); 1.3-3 were as fast.
   constexpr float kListMargin = 2.0f;
   constexpr std::int64_t kLeavesPerChunk = 16;  // queries go in chunks of whole leaves
 #pragma omp parallel

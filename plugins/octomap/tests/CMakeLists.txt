@@ -7,3 +7,9 @@ dynbench_add_gtest(test_dynbench_octomap
   test_octomap_remover.cpp
   LIBS dynbench_octomap_lib
 )
+
+# Not a test (ctest does not run it): the k-NN benchmark, docs/methods/octomap.md.
+find_package(nanoflann REQUIRED)
+add_executable(bench_neighbour_distances bench_neighbour_distances.cpp)
+target_link_libraries(bench_neighbour_distances PRIVATE dynbench_octomap_lib nanoflann::nanoflann)
+set_target_properties(bench_neighbour_distances PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/tests)
