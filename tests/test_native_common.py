@@ -14,6 +14,8 @@ import pypcd4
 import pytest
 import tomli_w
 
+from dynbench.datasets.io import write_sequence
+from dynbench.datasets.simulator.generate import generate_sequence
 from dynbench.harness.native import native_bin_dir
 
 REPO = Path(__file__).resolve().parents[1]
@@ -227,3 +229,12 @@ def test_native_unit_tests_pass(tmp_path):
     tested = subprocess.run([ctest, "--output-on-failure"], cwd=build, capture_output=True, text=True)
     assert tested.returncode == 0, tested.stdout[-5000:]
     assert "100% tests passed" in tested.stdout
+
+    # The k-NN benchmark (not a ctest test) on simulator scans: it fails unless nanoflann and
+    # both kernel builds reach the same noise verdicts.
+    seq = generate_sequence("kitti-urban", frames=3)
+    write_sequence(seq, tmp_path / "seq")
+    bench = subprocess.run([str(build / "tests" / "bench_neighbour_distances"), str(tmp_path / "seq"), "3", "1"],
+                           capture_output=True, text=True)
+    assert bench.returncode == 0, bench.stdout + bench.stderr
+    assert "verdicts (noise or not) identical" in bench.stdout
