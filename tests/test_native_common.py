@@ -209,9 +209,10 @@ def test_usage(keep_all):
     assert result.returncode == 0 and result.stdout.startswith("usage: ")
 
 
-@pytest.mark.slow
 def test_native_unit_tests_pass(tmp_path):
-    """Configures the native tree as CI does (warnings are errors, tests on), builds it, runs ctest."""
+    """Configures the native tree with warnings as errors and the unit tests on, builds it, runs
+    ctest. Not marked slow (~40 s on 2 cores): CI runs `make test`, and the C++ unit tests are
+    the only check of the methods' pieces."""
     cmake, ctest = shutil.which("cmake"), shutil.which("ctest")
     if cmake is None or ctest is None:
         pytest.skip("cmake/ctest not on PATH")
