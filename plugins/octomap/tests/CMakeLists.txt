@@ -8,7 +8,8 @@ dynbench_add_gtest(test_dynbench_octomap
   LIBS dynbench_octomap_lib
 )
 
-# Not a test (ctest does not run it): the k-NN benchmark, docs/methods/octomap.md.
+# The k-NN benchmark (docs/methods/octomap.md): not a ctest test; tests/test_native_common.py
+# runs it once as a check that its three k-NN agree.
 find_package(nanoflann REQUIRED)
 add_executable(bench_neighbour_distances bench_neighbour_distances.cpp)
 target_link_libraries(bench_neighbour_distances PRIVATE dynbench_octomap_lib nanoflann::nanoflann)
