@@ -111,7 +111,7 @@ TEST(MeanNeighbourDistances, SmallClouds) {
   EXPECT_DOUBLE_EQ(got[0], 3.5);
   EXPECT_DOUBLE_EQ(got[1], 4.0);
   EXPECT_DOUBLE_EQ(got[2], 4.5);
-  expect_matches(lidar_like_scan(2, 3), 50);  // 104 points: one split, one leaf below each side
+  expect_matches(lidar_like_scan(2, 3), 50);  // 104 points: four leaves, k + 1 = 51 spans two
 }
 
 }  // namespace
