@@ -70,12 +70,9 @@ class StagedInputs:
         """The transfer's cell index of the input points at ``distance_m``, built once per inputs."""
         from dynbench.plugins.metrics.transfer import transfer_cell_index
 
-        derived = self._points().derived
-        key = ("transfer_cells", float(distance_m))
-        if key not in derived:
-            # Only ever the other cloud of the transfer: its cubes, not which point is where.
-            derived[key] = transfer_cell_index(self.xyz(), distance_m, per_point=False)
-        return derived[key]
+        # Only ever the other cloud of the transfer: its cubes, not which point is where.
+        return self._points().derive(("transfer_cells", float(distance_m), "cubes only"),
+                                     lambda: transfer_cell_index(self.xyz(), distance_m, per_point=False))
 
 
 def count_points(seq_dir: Path) -> int:

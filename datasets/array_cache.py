@@ -37,6 +37,12 @@ class CachedCloud:
     #: and dies with the entry, so it can never outlive the arrays it was computed from.
     derived: dict[Any, Any] = field(default_factory=dict)
 
+    def derive(self, key: Any, make: Callable[[], Any]) -> Any:
+        """What ``make()`` builds over these arrays, built once per entry and ``key``."""
+        if key not in self.derived:
+            self.derived[key] = make()
+        return self.derived[key]
+
 
 def folder_identity(folder: Path, include: Callable[[str], bool] | None = None) -> FolderIdentity:
     """Every non-hidden file below ``folder`` (whose relative name ``include`` accepts) by
@@ -148,6 +154,10 @@ class _FileSlot:
                 self.value, self.identity = _read_only(read_pcd_xyz(path)), identity
             return self.value
 
+    def clear(self) -> None:
+        with self.lock:
+            self.value, self.identity = None, None
+
 
 _CLEANED_MAP = _FileSlot()
 
@@ -167,5 +177,4 @@ def clear() -> None:
     """Forget every entry (the arrays go when their last user lets them go)."""
     _GROUND_TRUTH.clear()
     _SCAN_POINTS.clear()
-    with _CLEANED_MAP.lock:
-        _CLEANED_MAP.value, _CLEANED_MAP.identity = None, None
+    _CLEANED_MAP.clear()

@@ -56,9 +56,9 @@ class EvalInputs:
     gt_labels: np.ndarray  # (N,) uint8, 0 static / 1 dynamic
     output: MethodOutput
     _predicted: dict[float, np.ndarray] = field(default_factory=dict, repr=False)
-    #: What was built over this ground truth (the transfer's cell index), shared by every
-    #: evaluation that loads the same ground truth in this process (see datasets.array_cache).
-    _gt_derived: dict = field(default_factory=dict, repr=False)
+    #: The cached ground truth these arrays are, when loaded through datasets.array_cache: what is
+    #: built over it (the transfer's cell index) is shared by every evaluation on it in this process.
+    _truth: Any = field(default=None, repr=False)
 
     @classmethod
     def load(cls, seq_dir: str | Path, output_path: str | Path) -> "EvalInputs":
@@ -72,7 +72,7 @@ class EvalInputs:
         _check_finite(truth.xyz, gt_path)
         _check_binary(truth.labels, gt_path, "ground-truth label")
         output = load_method_output(output_path, num_points=len(truth.labels), gt_path=gt_path)
-        return cls(seq_dir, gt_path, truth.xyz, truth.labels, output, _gt_derived=truth.derived)
+        return cls(seq_dir, gt_path, truth.xyz, truth.labels, output, _truth=truth)
 
     @property
     def gt_dynamic(self) -> np.ndarray:
@@ -95,9 +95,10 @@ class EvalInputs:
             # The transfer algorithm lives with the built-in metrics; imported here, on first use.
             from dynbench.plugins.metrics.transfer import removed_by_cleaned_map, transfer_cell_index
 
-            cells = self._gt_derived.get(("transfer_cells", key))
-            if cells is None:
-                cells = self._gt_derived[("transfer_cells", key)] = transfer_cell_index(self.gt_xyz, key)
+            def make_cells():
+                return transfer_cell_index(self.gt_xyz, key)
+
+            cells = self._truth.derive(("transfer_cells", key), make_cells) if self._truth else make_cells()
             self._predicted[key] = removed_by_cleaned_map(self.gt_xyz, self.output.points, key, gt_cells=cells)
         return self._predicted[key]
 

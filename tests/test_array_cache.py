@@ -103,7 +103,7 @@ def test_scoring_after_the_ground_truth_changed_uses_the_new_one(seq, tmp_path):
 
     perfect = evaluate(seq, out)["pointwise"]
     assert (perfect["SA"], perfect["DA"]) == (100.0, 100.0)
-    assert EvalInputs.load(seq, out)._gt_derived  # the transfer's cell index, kept with the entry
+    assert EvalInputs.load(seq, out)._truth.derived  # the transfer's cell index, kept with the entry
     _flip_labels_in_place(seq)
     flipped = evaluate(seq, out)["pointwise"]
     assert (flipped["SA"], flipped["DA"]) == (0.0, 0.0)
