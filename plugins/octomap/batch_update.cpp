@@ -74,11 +74,6 @@ std::uint64_t* radix_sort(std::uint64_t* values, std::uint64_t* scratch, std::si
   return values;
 }
 
-void radix_sort(std::vector<std::uint64_t>& values, std::vector<std::uint64_t>& scratch) {
-  scratch.resize(values.size());
-  if (radix_sort(values.data(), scratch.data(), values.size()) != values.data()) values.swap(scratch);
-}
-
 namespace {
 
 // The ascending merge of a few sorted runs (one per thread and kind of update: a linear scan
@@ -114,10 +109,6 @@ class MergedRuns {
 };
 
 }  // namespace
-
-UpdateCounts apply_sorted_updates(octomap::OcTree& tree, const std::vector<std::uint64_t>& updates) {
-  return apply_sorted_updates(tree, {SortedRun{updates.data(), updates.data() + updates.size()}});
-}
 
 UpdateCounts apply_sorted_updates(octomap::OcTree& tree, std::vector<SortedRun> runs) {
   MergedRuns updates(std::move(runs));

@@ -28,9 +28,6 @@ PackedKey key_of_morton(std::uint64_t code);
 // or `scratch`).
 std::uint64_t* radix_sort(std::uint64_t* values, std::uint64_t* scratch, std::size_t count);
 
-// Sorts `values` ascending in place (`scratch` is reused memory).
-void radix_sort(std::vector<std::uint64_t>& values, std::vector<std::uint64_t>& scratch);
-
 // A sorted range of updates, each (morton_code << 1) | occupied.
 struct SortedRun {
   const std::uint64_t* begin;
@@ -44,6 +41,5 @@ struct UpdateCounts {
   std::size_t free = 0, occupied = 0;
 };
 UpdateCounts apply_sorted_updates(octomap::OcTree& tree, std::vector<SortedRun> runs);
-UpdateCounts apply_sorted_updates(octomap::OcTree& tree, const std::vector<std::uint64_t>& updates);
 
 }  // namespace dynbench::octomap_method

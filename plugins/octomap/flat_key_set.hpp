@@ -72,13 +72,6 @@ class FlatKeySet {
   }
   PackedKey* table() noexcept { return slots_.data(); }
 
-  template <class Function>
-  void for_each(Function&& function) const {
-    for (const PackedKey key : slots_) {
-      if (key != kEmpty) function(key);
-    }
-  }
-
  private:
   // The hash scaled to the table's size (Lemire's multiply-shift), so that the size need not be a
   // power of two: a scan's sets are the biggest transient memory, and rounding up to a power of

@@ -122,6 +122,7 @@ struct LeafList {
     for (int d = 0; d < 3; ++d) lo[d].clear(), hi[d].clear();
     begin.clear();
     end.clear();
+    radius = -1.0f;
   }
   void add(const Node& node) {
     for (int d = 0; d < 3; ++d) lo[d].push_back(node.lo[d]), hi[d].push_back(node.hi[d]);
@@ -206,7 +207,6 @@ class Tree {
     }
   }
 
-  std::size_t size() const { return x_.size(); }
   const float* x() const { return x_.data(); }
   const float* y() const { return y_.data(); }
   const float* z() const { return z_.data(); }
@@ -343,7 +343,8 @@ std::vector<double> mean_neighbour_distances(const std::vector<Eigen::Vector3f>&
   // - infinity (only when squared distances overflow).
   constexpr float kGuessGrowth = 1.4f;
   // A leaf's queries search a list of the leaves near it, made once per leaf for squared bounds
-  // up to this much above the guess before it (larger ones walk the tree); 1.3-3 were as fast.
+  // up to this much above the guess before it (larger ones walk the tree); 1.3-3 were as fast
+  // (on a build before the AVX2 box kernel).
   constexpr float kListMargin = 2.0f;
   constexpr std::int64_t kLeavesPerChunk = 16;  // queries go in chunks of whole leaves
 #pragma omp parallel
@@ -361,7 +362,6 @@ std::vector<double> mean_neighbour_distances(const std::vector<Eigen::Vector3f>&
       float previous_threshold = -1.0f;  // none yet
       std::uint32_t previous = 0;
       near.clear();
-      near.radius = -1.0f;
       for (std::int64_t l = chunk; l < std::min(leaf_count, chunk + kLeavesPerChunk); ++l) {
         const std::uint32_t leaf = leaves[static_cast<std::size_t>(l)];
         if (previous_threshold >= 0.0f) tree.leaves_near(leaf, previous_threshold * kGuessGrowth * kListMargin, near);

@@ -23,12 +23,12 @@ TEST(MortonCode, RoundTripsAndFollowsOctomapsChildOrder) {
 
 TEST(RadixSort, SortsLikeStdSort) {
   std::mt19937_64 rng(2);
-  std::vector<std::uint64_t> values(100000), scratch;
+  std::vector<std::uint64_t> values(100000), scratch(values.size());
   for (auto& v : values) v = rng() >> 15;
   auto expected = values;
   std::sort(expected.begin(), expected.end());
-  radix_sort(values, scratch);
-  EXPECT_EQ(values, expected);
+  const std::uint64_t* sorted = radix_sort(values.data(), scratch.data(), values.size());
+  EXPECT_EQ(std::vector<std::uint64_t>(sorted, sorted + values.size()), expected);
 }
 
 // A key set sorts its own keys where it holds them, using its spare table entries as scratch.
@@ -81,8 +81,9 @@ TEST(ApplySortedUpdates, SameTreeAsOctomapsUpdateNode) {
       updates.push_back((morton_code(pack(key)) << 1) | 1);
       reference.updateNode(key, true, true);
     }
-    radix_sort(updates, scratch);
-    const UpdateCounts counts = apply_sorted_updates(batched, updates);
+    scratch.resize(updates.size());
+    const std::uint64_t* sorted_updates = radix_sort(updates.data(), scratch.data(), updates.size());
+    const UpdateCounts counts = apply_sorted_updates(batched, {{sorted_updates, sorted_updates + updates.size()}});
 
     // The same updates as the octomap method makes them: free keys spread over two threads'
     // sets (some in both), occupied keys in a third, each sorted where it is, merged in the pass.
