@@ -34,6 +34,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "dynbench.harness.cli.new_method_cmd",
     "dynbench.harness.cli.bench_cmd",
     "dynbench.harness.cli.leaderboard_cmd",
+    "dynbench.harness.cli.fidelity_cmd",
 )
 
 
