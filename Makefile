@@ -10,12 +10,18 @@ APT_PACKAGES := libusb-1.0-0 libgomp1 g++ cmake ninja-build pkg-config \
 	libeigen3-dev liboctomap-dev libnanoflann-dev libtbb-dev libgtest-dev python3-venv
 PYTEST_ARGS ?=
 
-.PHONY: demo test test-all bench system-deps venv install clean
+.PHONY: demo leaderboard test test-all bench system-deps venv install clean
 
-# The end-to-end job: the simulator suite, every method, leaderboard/LEADERBOARD.md with its plots
-# and the records it was rendered from (leaderboard/results), Table I on stdout.
+# The end-to-end job: the simulator suite, every method, demo-out/LEADERBOARD.md with its plots,
+# Table I on stdout. It writes only under demo-out/ (untracked): never the committed leaderboard.
 demo: install
-	$(BIN)/dynbench demo --out demo-out --leaderboard leaderboard/LEADERBOARD.md --sample leaderboard/results
+	$(BIN)/dynbench demo --out demo-out
+
+# Regenerate the committed leaderboard: leaderboard/LEADERBOARD.md and its plots, the records it is
+# rendered from (leaderboard/results) and the README's copy of Table I. Commit what it changes.
+leaderboard: install
+	$(BIN)/dynbench demo --out demo-out --leaderboard leaderboard/LEADERBOARD.md --sample leaderboard/results \
+		--readme README.md
 
 test: install
 	$(BIN)/pytest -m "not slow" $(PYTEST_ARGS)

@@ -268,3 +268,29 @@ def table_one_markdown(store: ResultsStore, datasets: Sequence[str] | None = Non
     return "\n".join(render_table_one(ranked, block) for block in _blocks(selection.datasets, DATASETS_PER_BLOCK))
 
 
+
+
+#: The README's copy of Table I sits between these two markers (``make leaderboard`` rewrites it).
+README_TABLE_START = "<!-- leaderboard:table-one:start -->"
+README_TABLE_END = "<!-- leaderboard:table-one:end -->"
+
+
+def with_readme_table(readme: str, table: str) -> str:
+    """``readme`` with the text between the Table I markers replaced by ``table``."""
+    head, start, rest = readme.partition(README_TABLE_START)
+    _, end, tail = rest.partition(README_TABLE_END)
+    if not start or not end:
+        raise ValueError(f"the README has no {README_TABLE_START} ... {README_TABLE_END} section")
+    return f"{head}{start}\n{table.strip()}\n{end}{tail}"
+
+
+def table_one_section(markdown: str) -> str:
+    """The Table I section of a rendered leaderboard page (its heading up to the next ``## ``
+    heading): the scores, without runtimes, memory or the machine, which differ between machines."""
+    lines = markdown.splitlines()
+    try:
+        start = next(i for i, line in enumerate(lines) if line.startswith("## Table I:"))
+    except StopIteration:
+        raise ValueError("no '## Table I:' section in the leaderboard") from None
+    end = next((i for i in range(start + 1, len(lines)) if lines[i].startswith("## ")), len(lines))
+    return "\n".join(lines[start:end]).strip() + "\n"

@@ -1,22 +1,33 @@
 """The committed leaderboard is what the code renders from the committed records.
 
-``make demo`` writes ``leaderboard/LEADERBOARD.md`` and exports the records it was rendered from to
-``leaderboard/results/`` (with the rendering settings in ``leaderboard.json``). If this fails after
-a change to the leaderboard code, run ``make demo`` (or ``dynbench demo --leaderboard
-leaderboard/LEADERBOARD.md --sample leaderboard/results``) and commit the result.
+``make leaderboard`` writes ``leaderboard/LEADERBOARD.md``, exports the records it was rendered from to
+``leaderboard/results/`` (with the rendering settings in ``leaderboard.json``) and copies Table I into
+the README. If this fails after a change to the leaderboard code or the methods, run ``make
+leaderboard`` and commit the result. (``make demo`` writes only under ``demo-out/``.)
 """
 
 from __future__ import annotations
 
 import json
+import os
+import subprocess
+import sys
 from pathlib import Path
 
+import pytest
+
 from dynbench.harness.results import ResultsStore
-from dynbench.leaderboard.report import render_markdown, table_one_markdown
+from dynbench.leaderboard.report import (
+    README_TABLE_END as END,
+    README_TABLE_START as START,
+    render_markdown,
+    table_one_markdown,
+    table_one_section,
+    with_readme_table,
+)
 
 ROOT = Path(__file__).resolve().parents[1]
 SAMPLE = ROOT / "leaderboard" / "results"
-START, END = "<!-- leaderboard:table-one:start -->", "<!-- leaderboard:table-one:end -->"
 
 
 def _settings() -> dict:
@@ -38,3 +49,35 @@ def test_the_readme_sample_is_table_one_of_the_committed_records():
     sample = readme.split(START, 1)[1].split(END, 1)[0].strip()
     store = ResultsStore(SAMPLE, create=False)
     assert sample == table_one_markdown(store, _settings()["datasets"]).strip()
+
+
+def test_the_readme_table_is_replaced_between_its_markers_only():
+    readme = f"intro\n{START}\n| old |\n{END}\noutro\n"
+    assert with_readme_table(readme, "| new |\n") == f"intro\n{START}\n| new |\n{END}\noutro\n"
+    with pytest.raises(ValueError, match="no <!-- leaderboard:table-one:start -->"):
+        with_readme_table("no markers here", "| new |")
+
+
+def test_table_one_section_is_the_scores_without_runtimes():
+    page = (ROOT / "leaderboard" / "LEADERBOARD.md").read_text()
+    section = table_one_section(page)
+    assert section.startswith("## Table I:") and "## Table II" not in section
+    assert "| erasor* |" in section and "Runtime" not in section
+    changed = page.replace("## Table I:", "## Table I:\n\n| extra row |", 1)
+    assert table_one_section(changed) != section
+
+
+def test_demo_writes_only_under_its_out_folder(tmp_path):
+    """`make demo` must leave a checkout clean: everything it writes is under --out."""
+    env = {**os.environ, "DYNBENCH_CACHE_DIR": str(tmp_path / "cache")}
+    work = tmp_path / "checkout"
+    work.mkdir()
+    (work / "README.md").write_text(f"{START}\n{END}\n")
+    done = subprocess.run([str(Path(sys.executable).with_name("dynbench")), "demo", "--out", "demo-out", "--quiet",
+                           "--datasets", "synthetic/failure-tree-pedestrians", "--methods", "keep_all,oracle"],
+                          cwd=work, env=env, capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stderr
+    assert sorted(p.name for p in work.iterdir()) == ["README.md", "demo-out"]
+    assert (work / "README.md").read_text() == f"{START}\n{END}\n"
+    assert (work / "demo-out" / "LEADERBOARD.md").is_file()
+    assert "| Methods |" in done.stdout

@@ -53,24 +53,29 @@ def export_sample(store, sample_dir: Path, settings: dict) -> None:
               help="Where to write the leaderboard (default: OUT/LEADERBOARD.md).")
 @click.option("--sample", "sample_dir", type=click.Path(file_okay=False, path_type=Path), default=None,
               help="Also export the records here, as the leaderboard's committed sample store.")
+@click.option("--readme", "readme", type=click.Path(dir_okay=False, exists=True, path_type=Path), default=None,
+              help="Also rewrite the Table I section of this README (between its leaderboard markers).")
 @click.option("--quiet", is_flag=True, help="No progress lines.")
-def command(out_dir, datasets, methods, jobs, leaderboard_md, sample_dir, quiet) -> None:
+def command(out_dir, datasets, methods, jobs, leaderboard_md, sample_dir, readme, quiet) -> None:
     """Run every registered method on the simulator suite and print the leaderboard's Table I.
 
-    Runs already in OUT/results are reused, so a second demo only renders.
+    Runs already in OUT/results are reused, so a second demo only renders. Without --leaderboard,
+    --sample or --readme it writes only under OUT.
 
     \b
     Examples:
       dynbench demo
       dynbench demo --datasets synthetic/kitti-urban --methods keep_all,erasor --out /tmp/demo
-      dynbench demo --leaderboard leaderboard/LEADERBOARD.md --sample leaderboard/results   # make demo
+      dynbench demo --leaderboard leaderboard/LEADERBOARD.md --sample leaderboard/results \\
+        --readme README.md                                                    # make leaderboard
     """
     from dynbench.harness.batch import Progress, _split_names, plan_batch, run_batch
     from dynbench.harness.cli.bench_cmd import print_summary
     from dynbench.harness.executors import LocalExecutor
     from dynbench.harness.registry import get_registry
     from dynbench.harness.results import ResultsStore
-    from dynbench.leaderboard.report import table_one_markdown, write_leaderboard
+    from dynbench.harness.atomic import atomic_write_text
+    from dynbench.leaderboard.report import table_one_markdown, with_readme_table, write_leaderboard
 
     registry = get_registry()
     order = _split_names(datasets) or default_datasets()
@@ -91,7 +96,10 @@ def command(out_dir, datasets, methods, jobs, leaderboard_md, sample_dir, quiet)
     write_leaderboard(view, leaderboard_md, datasets=names, runtime_dataset=settings["runtime_dataset"])
     if sample_dir is not None:
         export_sample(view, sample_dir, settings)
-    click.echo(table_one_markdown(view, names))
+    table = table_one_markdown(view, names)
+    if readme is not None:
+        atomic_write_text(readme, with_readme_table(readme.read_text(), table))
+    click.echo(table)
     click.echo(f"wrote {leaderboard_md}", err=True)
     if not summary.ok:
         sys.exit(1)
