@@ -28,6 +28,7 @@ from dynbench.adapters.params import write_params_file
 from dynbench.adapters.process import ProcessResult, run_process
 from dynbench.adapters.staging import stage_inputs
 from dynbench.adapters.validate_output import StagedInputs
+from dynbench.harness.status import METHOD_STATES, RunState
 from dynbench.harness.errors import DynbenchError, MethodError
 from dynbench.harness.methods import MethodSpec
 from dynbench.harness.native import native_bin_dir
@@ -37,7 +38,7 @@ LOG_FILE = "method.log"
 
 #: ``status`` values: ``ok``; ``failed`` (could not run, or exited non-zero); ``timeout``;
 #: ``invalid`` (it exited 0 but its output fails validation).
-STATUSES = ("ok", "failed", "timeout", "invalid")
+STATUSES = METHOD_STATES
 
 
 @dataclass
@@ -66,7 +67,7 @@ class MethodRun:
 
     @property
     def ok(self) -> bool:
-        return self.status == "ok"
+        return self.status == RunState.OK
 
     def runtime_summary(self) -> dict[str, Any] | None:
         """Per-frame time (mean, std) and the process's totals, as plain numbers; None if it never ran."""
@@ -163,7 +164,7 @@ def run_method(
     """
     started = time.perf_counter()
     out_dir = Path(out_dir).resolve()  # the method runs elsewhere; relative paths would break
-    run = MethodRun(spec.name, {}, "failed", out_dir, None)
+    run = MethodRun(spec.name, {}, RunState.FAILED, out_dir, None)
     work: Path | None = None
     try:
         run.parameters = spec.resolve_parameters(overrides, preset)
@@ -188,20 +189,20 @@ def run_method(
                              env=build_env(spec, threads=run.threads, device=run.device))
         run.process = result
         if result.timed_out:
-            return _fail(run, "timeout", f"timed out after {limit:g} s (its whole process tree was killed)")
+            return _fail(run, RunState.TIMEOUT, f"timed out after {limit:g} s (its whole process tree was killed)")
         if result.returncode != 0:
-            return _fail(run, "failed", _exit_reason(result))
+            return _fail(run, RunState.FAILED, _exit_reason(result))
         collect_outputs(spec, method_out, out_dir, inputs, run)
         if run.problems:
             shown = "; ".join(run.problems[:3]) + (f" (and {len(run.problems) - 3} more)" if len(run.problems) > 3 else "")
-            return _fail(run, "invalid", f"invalid output: {shown}")
-        run.status = "ok"
+            return _fail(run, RunState.INVALID, f"invalid output: {shown}")
+        run.status = RunState.OK
         return run
     except DynbenchError as err:
-        return _fail(run, "failed", str(err))
+        return _fail(run, RunState.FAILED, str(err))
     except Exception as err:  # a harness bug must not take the batch down either
         run.extra["traceback"] = traceback.format_exc()
-        return _fail(run, "failed", f"harness error: {type(err).__name__}: {err}")
+        return _fail(run, RunState.FAILED, f"harness error: {type(err).__name__}: {err}")
     finally:
         if work is not None:
             shutil.rmtree(work, ignore_errors=True)

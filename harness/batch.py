@@ -24,9 +24,10 @@ from dynbench.harness.executors import RunTask, now_iso, spec_to_dict
 from dynbench.harness.methods import MethodSpec
 from dynbench.harness.results.keys import RunKey, hash_inputs, params_hash
 from dynbench.harness.results.store import PREDICTED_FILE, RECORD_SCHEMA, SCHEMA_VERSION, ResultsStore
+from dynbench.harness.status import ALL_STATES, METHOD_STATES, PROBLEM_STATES, RunState
 
-#: States of a planned run. ``skipped``: the store had it; ``busy``: another batch holds its key.
-FINISHED_STATES = ("ok", "failed", "timeout")
+#: States in which this batch executed the run and wrote its record.
+FINISHED_STATES = METHOD_STATES
 
 
 @dataclass
@@ -38,13 +39,25 @@ class PlannedRun:
     parameters: dict[str, Any]
     preset: str | None
     inputs: dict[str, Any]
-    state: str = "pending"  # pending | skipped | busy | ok | failed | timeout | error | cancelled
+    state: RunState = RunState.PENDING
     reason: str = ""
     record: dict[str, Any] | None = None
 
     @property
     def label(self) -> str:
         return f"{self.spec.name} on {self.dataset}"
+
+    @property
+    def outcome(self) -> RunState:
+        """How the run ended: its state, or for a skipped run the status of the stored record."""
+        if self.state == RunState.SKIPPED and self.record is not None:
+            return RunState(self.record.get("status", RunState.FAILED))
+        return RunState(self.state)
+
+    @property
+    def is_problem(self) -> bool:
+        """Not ok, and not left to another batch: what makes a batch fail."""
+        return self.outcome in PROBLEM_STATES or self.outcome in (RunState.PENDING, RunState.CANCELLED)
 
 
 @dataclass
@@ -60,8 +73,14 @@ class BatchSummary:
         return sum(1 for r in self.runs if r.state in states)
 
     @property
+    def problems(self) -> list[PlannedRun]:
+        """Runs that did not end ok: failed, timed out, invalid, lost, cancelled, never run, or
+        skipped because the store holds a record of one of those."""
+        return [r for r in self.runs if r.is_problem]
+
+    @property
     def ok(self) -> bool:
-        return not self.interrupted and self.count("failed", "timeout", "error", "cancelled", "pending") == 0
+        return not self.interrupted and not self.problems
 
     def overhead(self) -> dict[str, float]:
         """The harness's own share of this batch: wall time not spent inside a method process.
@@ -96,8 +115,8 @@ class BatchSummary:
             "executor": self.executor,
             "interrupted": self.interrupted,
             "wall_s": self.wall_s,
-            "counts": {s: self.count(s) for s in ("ok", "failed", "timeout", "error", "skipped", "busy",
-                                                   "cancelled", "pending")},
+            "counts": {s.value: self.count(s) for s in ALL_STATES},
+            "problems": len(self.problems),
             "overhead": self.overhead(),
             "runs": rows,
         }
@@ -175,7 +194,7 @@ def plan_batch(
             )
             run = PlannedRun(key, spec, name, seq_dir, parameters, used_preset, inputs)
             if not rerun and store.has(key):
-                run.state, run.record = "skipped", store.get(key)
+                run.state, run.record = RunState.SKIPPED, store.get(key)
             runs.append(run)
     return runs
 
@@ -220,7 +239,7 @@ def build_record(run: PlannedRun, result: dict[str, Any], executor_kind: str, en
         "machine": worker.get("machine"),
         "environment": {**env, "worker_dynbench_version": worker.get("dynbench_version")},
         "log_path": log_path,
-        "log_tail": result.get("log_tail", "") if result["status"] != "ok" else "",
+        "log_tail": result.get("log_tail", "") if result["status"] != RunState.OK else "",
         "started_at": result.get("started_at"),
         "finished_at": result.get("finished_at"),
     }
@@ -257,7 +276,7 @@ class Progress:
             print(text, file=self.stream, flush=True)
 
     def finished(self, run: PlannedRun) -> None:
-        if run.state == "ok":
+        if run.state == RunState.OK:
             self.done += 1
         else:
             self.failed += 1
@@ -265,7 +284,7 @@ class Progress:
             return
         pointwise = ((run.record or {}).get("metrics") or {}).get("pointwise") or {}
         wall = ((run.record or {}).get("runtime") or {}).get("wall_s")
-        detail = run.reason if run.state != "ok" else " ".join(
+        detail = run.reason if run.state != RunState.OK else " ".join(
             f"{k} {_num(pointwise.get(k))}" for k in ("SA", "DA", "AA"))
         timing = f" ({wall:.1f} s)" if isinstance(wall, (int, float)) else ""
         width = len(str(self.total))
@@ -329,22 +348,22 @@ def run_batch(
         slots = executor.slots
         described = executor.describe()
         if progress is None:
-            progress = Progress(sum(1 for r in runs if r.state == "pending"), slots, quiet=True)
+            progress = Progress(sum(1 for r in runs if r.state == RunState.PENDING), slots, quiet=True)
         progress.slots = max(1, slots)
         progress.message(f"{progress.total} runs on {described}; "
-                         f"{sum(1 for r in runs if r.state == 'skipped')} already in {store.root}")
+                         f"{sum(1 for r in runs if r.state == RunState.SKIPPED)} already in {store.root}")
         try:
             for run in runs:
-                if run.state != "pending":
+                if run.state != RunState.PENDING:
                     continue
                 claim = store.claim(run.key)
                 if claim is None:
-                    run.state, run.reason = "busy", "another batch is running this key"
+                    run.state, run.reason = RunState.BUSY, "another batch is running this key"
                     progress.total -= 1
                     continue
                 if not rerun and store.has(run.key):  # another batch finished it since the plan
                     claim.release()
-                    run.state, run.record = "skipped", store.get(run.key)
+                    run.state, run.record = RunState.SKIPPED, store.get(run.key)
                     progress.total -= 1
                     continue
                 claims[run.key.id] = claim
@@ -358,13 +377,13 @@ def run_batch(
             for task, result, error in executor.results():
                 run = by_id[task.key.id]
                 if error is not None:
-                    run.state, run.reason = "error", error
+                    run.state, run.reason = RunState.ERROR, error
                 else:
                     run_dir = _write_run_files(store, run, result)
                     log_path = (run_dir / LOG_FILE).relative_to(store.root).as_posix()
                     record = build_record(run, result, executor.kind, env, log_path)
                     store.write_record(record)  # the commit point of this run
-                    run.record, run.state, run.reason = record, record["status"], record["reason"]
+                    run.record, run.state, run.reason = record, RunState(record["status"]), record["reason"]
                 claims.pop(task.key.id).release()
                 progress.finished(run)
                 if time.perf_counter() - last_compact > compact_every_s:
@@ -376,8 +395,8 @@ def run_batch(
             executor.abort()
         finally:
             for run in runs:
-                if run.state == "pending" and run.key.id in by_id:
-                    run.state, run.reason = "cancelled", "the batch was interrupted before it finished"
+                if run.state == RunState.PENDING and run.key.id in by_id:
+                    run.state, run.reason = RunState.CANCELLED, "the batch was interrupted before it finished"
             for claim in claims.values():
                 claim.release()
             executor.finish()  # the workers exit while the tables are compacted

@@ -30,6 +30,7 @@ from functools import lru_cache
 from pathlib import Path
 from typing import Any, Iterator
 
+from dynbench.harness.status import RunState
 from dynbench.harness.methods import MethodSpec
 from dynbench.harness.results.keys import RunKey
 
@@ -145,7 +146,7 @@ def execute_task(task: RunTask) -> dict[str, Any]:
         method_s = time.perf_counter() - t0
         result: dict[str, Any] = {
             "key_id": task.key.id,
-            "status": run.status,
+            "status": RunState(run.status).value,  # records hold plain strings
             "reason": run.reason,
             "log_tail": run.log_tail,
             "parameters": run.parameters,
@@ -161,7 +162,7 @@ def execute_task(task: RunTask) -> dict[str, Any]:
                 result["metrics"] = metrics
                 result["predicted"] = _packed(predicted)
             except DynbenchError as err:
-                result["status"], result["reason"] = "failed", f"output could not be scored: {err}"
+                result["status"], result["reason"] = RunState.FAILED.value, f"output could not be scored: {err}"
                 result["log_tail"] = run.process.log_tail() if run.process else ""
             result["eval_s"] = time.perf_counter() - t_eval
         result["output"] = None if run.output_path is None else os.path.relpath(run.output_path, work)

@@ -171,3 +171,56 @@ def test_a_killed_batch_resumes_with_exactly_one_record_per_key(tmp_path, sequen
     table = duckdb.connect().execute(
         f"select count(*), count(distinct key_id) from read_parquet('{store_dir}/runs.parquet')").fetchone()
     assert table == (6, 6)
+
+
+def _short_labels_spec():
+    """A method that exits 0 but writes one label fewer than there are input points."""
+    from dynbench.harness.methods import MethodSpec
+
+    script = ('n=$(cat "$0"/pcd/*.pcd | grep -a "^POINTS" | awk \'{s += $2} END {print s - 1}\'); '
+              'head -c "$n" /dev/zero > "$2"/labels.bin')
+    return MethodSpec(name="pytest_short_labels", version="1", description="test method: one label short",
+                      command=("sh", "-c", script, "{seq}", "{params}", "{out}"), output="labels", timeout_s=60)
+
+
+def test_an_invalid_output_fails_the_batch_and_its_summary(tmp_path, sequences):
+    store = ResultsStore(tmp_path / "results")
+    specs = [_short_labels_spec(), get_registry().methods["keep_all"]]
+    summary = run_batch(plan_batch(get_registry(), store, specs, sequences[:1]), store, LocalExecutor(1))
+    bad = next(r for r in summary.runs if r.spec.name == "pytest_short_labels")
+    assert bad.state == "invalid" and "179 bytes (labels) for 180 input points" in bad.reason, bad.reason
+    assert not summary.ok and summary.problems == [bad]
+    assert summary.as_dict()["counts"]["invalid"] == 1 and summary.as_dict()["counts"]["ok"] == 1
+    # Next time the run is skipped, but its stored result still fails the batch.
+    again = run_batch(plan_batch(get_registry(), store, specs, sequences[:1]), store, LocalExecutor(1))
+    assert {r.state for r in again.runs} == {"skipped"} and not again.ok
+    assert [r.outcome for r in again.problems] == ["invalid"]
+
+
+#: A method valid on `dynbench register`'s trial sequence (~40 k points) that writes one label short
+#: on the small test sequences: garbage that only some inputs bring out.
+SHORT_ON_SMALL_INPUTS = """
+import sys
+from pathlib import Path
+import pyarrow.parquet as pq
+seq, out = Path(sys.argv[1]), Path(sys.argv[3])
+n = pq.read_metadata(seq / "frames.parquet").num_rows
+(out / "labels.bin").write_bytes(bytes(n - 1 if n < 1000 else n))
+"""
+
+
+def test_bench_exits_1_and_names_the_invalid_run(tmp_path, sequences):
+    (tmp_path / "short.py").write_text(SHORT_ON_SMALL_INPUTS)
+    manifest = tmp_path / "short.toml"
+    manifest.write_text('name = "shortlabels"\nversion = "1"\nmode = "online"\noutput = "labels"\ninput = "parquet"\n'
+                        'command = ["{python}", "{here}/short.py", "{seq}", "{params}", "{out}"]\n')
+    env = {**os.environ, "DYNBENCH_HOME": str(tmp_path / "home"), "DYNBENCH_DISABLE_PLUGIN_AUTOLOAD": "1"}
+    cli = str(Path(sys.executable).with_name("dynbench"))
+    reg = subprocess.run([cli, "register", str(manifest)], env=env, capture_output=True, text=True, timeout=300)
+    assert reg.returncode == 0, reg.stdout + reg.stderr
+    done = subprocess.run([cli, "bench", "--methods", "shortlabels,keep_all", "--datasets", sequences[0],
+                           "--results", str(tmp_path / "results"), "--quiet"],
+                          env=env, capture_output=True, text=True, timeout=120)
+    assert done.returncode == 1, done.stdout + done.stderr
+    assert "1 invalid" in done.stdout and "invalid: shortlabels on" in done.stdout, done.stdout
+    assert "1 of 2 runs did not end ok" in done.stdout

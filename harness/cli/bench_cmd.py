@@ -12,18 +12,25 @@ DEFAULT_RESULTS = Path("results")
 
 
 def print_summary(summary, echo=click.echo) -> None:
+    from dynbench.harness.status import METHOD_STATES, RunState
+
     counts = summary.as_dict()["counts"]
     overhead = summary.overhead()
     state_text = ", ".join(f"{n} {s}" for s, n in counts.items() if n)
     echo(f"batch {'INTERRUPTED' if summary.interrupted else 'finished'} in {summary.wall_s:.1f} s "
          f"on {summary.executor}: {state_text or 'nothing to do'}")
-    if counts["ok"] + counts["failed"] + counts["timeout"]:
+    if sum(counts[s.value] for s in METHOD_STATES):
         echo(f"harness overhead {100 * overhead['overhead_share']:.1f} % of the batch's worker time "
              f"(scoring {100 * overhead['eval_share']:.1f} %)")
-    for run in summary.runs:
-        if run.state in ("failed", "timeout", "error"):
+    for run in summary.problems:
+        if run.state == RunState.SKIPPED:
+            reason = (run.record or {}).get("reason", "")
+            echo(f"  {run.outcome} (stored; --rerun runs it again): {run.label}: {reason}")
+        elif run.state not in (RunState.PENDING, RunState.CANCELLED):
             echo(f"  {run.state}: {run.label}: {run.reason}")
-    if summary.interrupted or counts["pending"] or counts["cancelled"]:
+    if not summary.ok:
+        echo(f"{len(summary.problems)} of {len(summary.runs)} runs did not end ok")
+    if summary.interrupted or counts[RunState.PENDING.value] or counts[RunState.CANCELLED.value]:
         echo("run the same command again to finish the remaining runs")
 
 
@@ -51,6 +58,10 @@ def command(methods, datasets, preset, jobs, scheduler, results_dir, rerun, time
     metric configs; keys the store already has are skipped, so an interrupted batch is finished
     by running the same command again. Progress goes to stderr.
 
+    Exit status: 0 when every run ended ok (or another batch is running it); 1 when any run
+    failed, timed out, wrote an invalid output or was lost, including runs skipped because the
+    store holds such a result (--rerun runs them again); 130 when interrupted.
+
     \b
     Examples:
       dynbench bench                                   # everything, one run at a time
@@ -63,6 +74,7 @@ def command(methods, datasets, preset, jobs, scheduler, results_dir, rerun, time
     from dynbench.harness.executors import make_executor
     from dynbench.harness.registry import get_registry
     from dynbench.harness.results import ResultsStore
+    from dynbench.harness.status import RunState
 
     echo_err = (lambda text: None) if quiet else (lambda text: click.echo(text, err=True))
     registry = get_registry()
@@ -71,7 +83,7 @@ def command(methods, datasets, preset, jobs, scheduler, results_dir, rerun, time
     with make_executor(jobs, scheduler).start() as executor:
         runs = plan_batch(registry, store, methods or None, datasets or None, preset=preset, rerun=rerun,
                           on_dataset=lambda name, path: echo_err(f"dataset {name}: {path}"))
-        pending = sum(1 for r in runs if r.state == "pending")
+        pending = sum(1 for r in runs if r.state == RunState.PENDING)
         progress = Progress(pending, 1, quiet=quiet)
         summary = run_batch(runs, store, executor, progress=progress, timeout_s=timeout, rerun=rerun)
     if as_json:

@@ -59,7 +59,8 @@ def export_sample(store, sample_dir: Path, settings: dict) -> None:
 def command(out_dir, datasets, methods, jobs, leaderboard_md, sample_dir, readme, quiet) -> None:
     """Run every registered method on the simulator suite and print the leaderboard's Table I.
 
-    Runs already in OUT/results are reused, so a second demo only renders. Without --leaderboard,
+    Runs already in OUT/results are reused, so a second demo only renders. It exits 1 when any run
+    did not end ok (the same rule as `dynbench bench`). Without --leaderboard,
     --sample or --readme it writes only under OUT.
 
     \b
@@ -74,6 +75,7 @@ def command(out_dir, datasets, methods, jobs, leaderboard_md, sample_dir, readme
     from dynbench.harness.executors import LocalExecutor
     from dynbench.harness.registry import get_registry
     from dynbench.harness.results import ResultsStore
+    from dynbench.harness.status import RunState
     from dynbench.harness.atomic import atomic_write_text
     from dynbench.leaderboard.report import table_one_markdown, with_readme_table, write_leaderboard
 
@@ -83,7 +85,7 @@ def command(out_dir, datasets, methods, jobs, leaderboard_md, sample_dir, readme
     echo_err = (lambda text: None) if quiet else (lambda text: click.echo(text, err=True))
     runs = plan_batch(registry, store, methods or None, order,
                       on_dataset=lambda name, path: echo_err(f"dataset {name}: {path}"))
-    progress = Progress(sum(r.state == "pending" for r in runs), jobs, quiet=quiet)
+    progress = Progress(sum(r.state == RunState.PENDING for r in runs), jobs, quiet=quiet)
     summary = run_batch(runs, store, LocalExecutor(jobs), progress=progress)
     print_summary(summary, echo=lambda text: click.echo(text, err=True))
     if summary.interrupted:
