@@ -6,7 +6,8 @@ Environment switches (the same idea as pytest's and llm's):
 - ``DYNBENCH_LOAD_PLUGINS=a,b``: load only the entry points (or distributions) named; an empty
   value loads none.
 
-A plugin that fails to import or that implements a hook the specs do not have is recorded in
+A plugin that fails to import, implements a hook the specs do not have, raises in a hook or
+registers something invalid (a wrong type, a name another plugin has) is recorded in
 :attr:`PluginHost.failures` with its name; the others still load.
 """
 
@@ -61,6 +62,9 @@ class PluginHost:
     pm: pluggy.PluginManager
     failures: list[PluginFailure] = field(default_factory=list)
     _meta: dict[str, tuple[str, bool, str | None]] = field(default_factory=dict)
+
+    def distribution_of(self, name: str) -> str | None:
+        return self._meta.get(name, ("", False, None))[2]
 
     def plugins(self) -> list[PluginInfo]:
         infos = []

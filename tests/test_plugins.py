@@ -115,16 +115,88 @@ def test_allow_list_loads_only_the_named_plugins(plugin_site: Path):
     assert [f["name"] for f in by_distribution["failed"]] == ["typo"]
 
 
-def test_a_name_registered_twice_names_both_plugins():
+def test_a_name_registered_twice_names_both_plugins_and_keeps_the_first():
     class Duplicate:
         @staticmethod
         @pluggy.HookimplMarker("dynbench")
         def register_methods(register):
             register(MethodSpec(name="keep_all", version="9", description="clash", command=("true",)))
+            register(MethodSpec(name="dup_other", version="1", description="fine", command=("true",)))
 
     host = build_plugin_host(extra_plugins=(Duplicate,))
-    with pytest.raises(PluginError, match=r"keep_all.*dynbench\.plugins\.baselines\.plugin.*Duplicate"):
-        build_registry(host)
+    registry = build_registry(host)
+    assert registry.methods["keep_all"].source == "dynbench.plugins.baselines.plugin"
+    assert registry.methods["keep_all"].version != "9"
+    assert "dup_other" in registry.methods  # the plugin's other registration stands
+    [failure] = host.failures
+    assert failure.name == "Duplicate"
+    assert "keep_all" in failure.error and "dynbench.plugins.baselines.plugin" in failure.error
+
+
+def test_a_plugin_that_raises_or_registers_garbage_is_reported_and_the_rest_works():
+    class Raises:
+        @staticmethod
+        @pluggy.HookimplMarker("dynbench")
+        def register_datasets(register):
+            raise RuntimeError("no network")
+
+    class Garbage:
+        @staticmethod
+        @pluggy.HookimplMarker("dynbench")
+        def register_metrics(register):
+            register("not a spec")
+
+    host = build_plugin_host(extra_plugins=(Raises, Garbage))
+    registry = build_registry(host)
+    assert {f.name: f.error for f in host.failures} == {
+        "Raises": "register_datasets: RuntimeError: no network",
+        "Garbage": "register_metrics: plugin 'Garbage' registered a str, not a metric spec",
+    }
+    assert "synthetic/kitti-urban" in registry.datasets and "pointwise" in registry.metrics
+
+
+def test_an_implementation_with_fewer_arguments_than_the_spec_is_called():
+    """Hooks gain arguments over time; pluggy passes an implementation only those it names."""
+    seen = []
+
+    class OldStyle:
+        @staticmethod
+        @pluggy.HookimplMarker("dynbench")
+        def register_methods():
+            seen.append("called")
+
+    host = build_plugin_host(extra_plugins=(OldStyle,))
+    build_registry(host)
+    assert seen == ["called"] and host.failures == []
+
+
+BROKEN_AT_REGISTRATION = '''
+from dynbench import hookimpl
+
+@hookimpl
+def register_methods(register):
+    raise ValueError("this plugin is broken")
+
+@hookimpl
+def register_commands(cli):
+    raise ValueError("and its commands too")
+'''
+
+
+def test_a_plugin_raising_in_its_hooks_does_not_break_the_cli(tmp_path: Path):
+    site = tmp_path / "site"
+    _install_fake_distribution(site, "dynbench_raises", "0.3", {"raises": "raises_plugin"},
+                               {"raises_plugin": BROKEN_AT_REGISTRATION})
+    result = _cli(site, "plugins", "--json")
+    assert result.returncode == 0, result.stderr
+    failed = [f for f in json.loads(result.stdout)["failed"] if f["name"] == "raises"]
+    assert {f["distribution"] for f in failed} == {"dynbench_raises"}
+    assert [f["error"].split(":")[0] for f in failed] == ["register_methods", "register_commands"]
+    assert "this plugin is broken" in failed[0]["error"]
+    assert "warning: plugin 'raises' failed to load: register_methods: ValueError" in result.stderr
+    assert "register_commands: ValueError: and its commands too" in result.stderr
+    methods = _cli(site, "methods", "--json")
+    assert methods.returncode == 0 and "keep_all" in methods.stdout
 
 
 def test_every_hookspec_is_typed_and_documented():

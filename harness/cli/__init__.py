@@ -75,12 +75,12 @@ def build_cli() -> click.Group:
     for module_name in COMMAND_MODULES:
         command = importlib.import_module(module_name).command
         cli.add_command(command)
-    from dynbench.harness.registry import get_registry
+    from dynbench.harness.registry import call_each_plugin, get_registry
 
     host = get_registry().host
+    call_each_plugin(host, "register_commands", cli=cli)
     for failure in host.failures:
         click.echo(f"warning: plugin {failure.name!r} failed to load: {failure.error}", err=True)
-    host.pm.hook.register_commands(cli=cli)
     return cli
 
 
