@@ -19,7 +19,6 @@ Conventions (see docs/file-contract.md):
 
 from __future__ import annotations
 
-import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -27,10 +26,7 @@ from typing import Any
 import numpy as np
 import tomli_w
 
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover - Python 3.10
-    import tomli as tomllib
+import tomllib
 
 POSE_COLUMNS = ("tx", "ty", "tz", "qw", "qx", "qy", "qz")
 STATIC, DYNAMIC = 0, 1
