@@ -44,7 +44,9 @@ std::int64_t Params::get_int(const std::string& key) const {
 }
 
 std::int64_t Params::get_int(const std::string& key, std::int64_t fallback) const {
-  return has(key) ? get_int(key) : fallback;
+  if (has(key)) return get_int(key);
+  defaulted_keys_.insert(key);
+  return fallback;
 }
 
 double Params::get_double(const std::string& key) const {
@@ -56,7 +58,9 @@ double Params::get_double(const std::string& key) const {
 }
 
 double Params::get_double(const std::string& key, double fallback) const {
-  return has(key) ? get_double(key) : fallback;
+  if (has(key)) return get_double(key);
+  defaulted_keys_.insert(key);
+  return fallback;
 }
 
 bool Params::get_bool(const std::string& key) const {
@@ -66,7 +70,9 @@ bool Params::get_bool(const std::string& key) const {
 }
 
 bool Params::get_bool(const std::string& key, bool fallback) const {
-  return has(key) ? get_bool(key) : fallback;
+  if (has(key)) return get_bool(key);
+  defaulted_keys_.insert(key);
+  return fallback;
 }
 
 void Params::reject(const std::string& key, const std::string& why) const {
@@ -80,7 +86,9 @@ std::string Params::get_string(const std::string& key) const {
 }
 
 std::string Params::get_string(const std::string& key, const std::string& fallback) const {
-  return has(key) ? get_string(key) : fallback;
+  if (has(key)) return get_string(key);
+  defaulted_keys_.insert(key);
+  return fallback;
 }
 
 std::vector<double> Params::get_double_list(const std::string& key) const {
@@ -91,7 +99,9 @@ std::vector<double> Params::get_double_list(const std::string& key) const {
 
 std::vector<double> Params::get_double_list(const std::string& key,
                                             const std::vector<double>& fallback) const {
-  return has(key) ? get_double_list(key) : fallback;
+  if (has(key)) return get_double_list(key);
+  defaulted_keys_.insert(key);
+  return fallback;
 }
 
 std::vector<std::int64_t> Params::get_int_list(const std::string& key) const {
@@ -104,13 +114,19 @@ std::vector<std::int64_t> Params::get_int_list(const std::string& key) const {
 
 std::vector<std::int64_t> Params::get_int_list(const std::string& key,
                                                const std::vector<std::int64_t>& fallback) const {
-  return has(key) ? get_int_list(key) : fallback;
+  if (has(key)) return get_int_list(key);
+  defaulted_keys_.insert(key);
+  return fallback;
 }
 
 std::vector<std::string> Params::keys() const {
   std::vector<std::string> result;
   for (const auto& entry : values_) result.push_back(entry.first);
   return result;
+}
+
+std::vector<std::string> Params::defaulted_keys() const {
+  return {defaulted_keys_.begin(), defaulted_keys_.end()};
 }
 
 std::vector<std::string> Params::unread_keys() const {

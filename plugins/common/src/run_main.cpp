@@ -64,6 +64,10 @@ int run_main(int argc, char** argv, const MethodBody& body) {
       std::cerr << "warning: " << args.params_file.string() << ": unused parameter '" << key
                 << "'\n";
     }
+    for (const std::string& key : params.defaulted_keys()) {
+      std::cerr << "note: " << args.params_file.string() << ": parameter '" << key
+                << "' not given: the built-in default was used\n";
+    }
     return 0;
   } catch (const FileError& error) {
     std::cerr << "error: " << one_line(error.file().string()) << ": " << one_line(error.problem())

@@ -56,6 +56,10 @@ TEST(Params, DefaultsAndUnreadKeys) {
   EXPECT_TRUE(params.get_bool("missing", true));
   EXPECT_EQ(params.get_string("missing", "x"), "x");
   EXPECT_EQ(params.unread_keys(), (std::vector<std::string>{"b"}));
+  // "a" was given, so only the absent keys asked for with a fallback count as defaulted.
+  EXPECT_EQ(params.defaulted_keys(), (std::vector<std::string>{"missing"}));
+  EXPECT_EQ(params.get_double_list("other", {1.0}), (std::vector<double>{1.0}));
+  EXPECT_EQ(params.defaulted_keys(), (std::vector<std::string>{"missing", "other"}));
 }
 
 TEST(Params, EmptyFileIsValid) {

@@ -44,6 +44,10 @@ class Params {
   std::vector<std::string> keys() const;
   // Keys no getter has asked for: most likely misspelt. run_main() warns about them.
   std::vector<std::string> unread_keys() const;
+  // Keys a getter with a default asked for that the file lacks, so the method's built-in default
+  // decided them. The harness writes every parameter of the method's spec, so under the harness
+  // this stays empty (tests/test_parameter_defaults.py); run_main() reports them.
+  std::vector<std::string> defaulted_keys() const;
 
   const std::filesystem::path& source() const noexcept { return source_; }
 
@@ -72,6 +76,7 @@ class Params {
   std::filesystem::path source_;
   std::map<std::string, Value> values_;
   mutable std::set<std::string> read_keys_;
+  mutable std::set<std::string> defaulted_keys_;
 };
 
 }  // namespace dynbench
