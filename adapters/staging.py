@@ -10,7 +10,6 @@ import os
 import shutil
 from pathlib import Path
 
-from dynbench.harness.errors import InputError
 from dynbench.harness.methods import MethodSpec
 
 GROUND_TRUTH_FILES = ("gt_cloud.pcd", "gt_cloud.parquet", "labels.parquet")
@@ -32,14 +31,12 @@ def stage_inputs(spec: MethodSpec, seq_dir: Path, staged: Path) -> Path:
     baseline) gets the ground truth.
     """
     from dynbench.datasets.io import detect_encoding, read_sequence, write_sequence
+    from dynbench.datasets.pcd_sequence import scan_paths
 
     seq_dir = Path(seq_dir)
     source_encoding = detect_encoding(seq_dir)
     if source_encoding == spec.input_encoding == "pcd":
-        scans = sorted((seq_dir / "pcd").glob("*.pcd"))
-        if not scans:
-            raise InputError("no scans (pcd/*.pcd)", seq_dir)
-        for scan in scans:
+        for scan in scan_paths(seq_dir):
             _link_or_copy(scan, staged / "pcd" / scan.name)
         raw_map = seq_dir / "raw_map.pcd"
         if spec.offline and raw_map.exists():
@@ -70,8 +67,9 @@ def _write_raw_map(staged: Path) -> None:
     import numpy as np
 
     from dynbench.datasets.pcd import read_pcd, write_pcd
+    from dynbench.datasets.pcd_sequence import scan_paths
 
-    clouds = [read_pcd(p).points for p in sorted((staged / "pcd").glob("*.pcd"))]
+    clouds = [read_pcd(p).points for p in scan_paths(staged)]
     write_pcd(staged / "raw_map.pcd", np.concatenate(clouds))
 
 

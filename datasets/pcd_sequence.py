@@ -39,12 +39,22 @@ RAW_MAP = "raw_map.pcd"
 LABEL_FIELDS = ("intensity", "label")
 
 
+def is_scan_file(path: Path) -> bool:
+    """The one rule for which files of ``pcd/`` are scans, here and in the native reader
+    (``list_scan_files`` in plugins/common/src/sequence.cpp; tests/test_scan_listing.py checks
+    that both agree): a regular file, or a link to one, named ``*.pcd`` (lower case) and not
+    hidden. Hidden files (``.name.pcd``, macOS ``._name.pcd``) are what editors, copies and
+    archivers leave behind, never scans."""
+    return path.suffix == ".pcd" and not path.name.startswith(".") and path.is_file()
+
+
 def scan_paths(seq_dir: Path) -> list[Path]:
-    """The scan files of a PCD sequence in time order (sorted by file name)."""
+    """The scan files of a PCD sequence (:func:`is_scan_file`) in time order: sorted by file name,
+    code point by code point (byte order of their UTF-8 names, as the native reader sorts)."""
     scans = Path(seq_dir) / SCANS_DIR
     if not scans.is_dir():
         raise InputError(f"no {SCANS_DIR}/ folder of scans", seq_dir)
-    paths = sorted(p for p in scans.iterdir() if p.suffix == ".pcd" and p.is_file())
+    paths = sorted((p for p in scans.iterdir() if is_scan_file(p)), key=lambda p: p.name)
     if not paths:
         raise InputError(f"{SCANS_DIR}/ holds no .pcd scans", seq_dir)
     return paths
