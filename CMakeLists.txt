@@ -39,3 +39,29 @@ set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
 
 add_subdirectory(plugins)
 add_subdirectory(adapters/native)  # the harness's launcher (uses dynbench_install_binary)
+
+# Which commit the package was built from, for the records (harness/batch.py: environment()).
+# Configure runs on every pip install, so this is the commit of that install; "dirty" when tracked
+# files differed from it. Outside a git checkout (an sdist) the commit is empty.
+if(DEFINED SKBUILD)
+  set(DYNBENCH_COMMIT "")
+  set(DYNBENCH_DIRTY "false")
+  find_package(Git QUIET)
+  if(GIT_FOUND)
+    execute_process(COMMAND ${GIT_EXECUTABLE} rev-parse HEAD WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}
+                    OUTPUT_VARIABLE DYNBENCH_COMMIT OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET
+                    RESULT_VARIABLE _rev_parse)
+    if(NOT _rev_parse EQUAL 0)
+      set(DYNBENCH_COMMIT "")
+    else()
+      execute_process(COMMAND ${GIT_EXECUTABLE} status --porcelain --untracked-files=no
+                      WORKING_DIRECTORY ${PROJECT_SOURCE_DIR} OUTPUT_VARIABLE _changes ERROR_QUIET)
+      if(NOT _changes STREQUAL "")
+        set(DYNBENCH_DIRTY "true")
+      endif()
+    endif()
+  endif()
+  file(WRITE ${PROJECT_BINARY_DIR}/build_info.json
+       "{\"commit\": \"${DYNBENCH_COMMIT}\", \"dirty\": ${DYNBENCH_DIRTY}}\n")
+  install(FILES ${PROJECT_BINARY_DIR}/build_info.json DESTINATION dynbench)
+endif()

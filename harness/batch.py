@@ -20,6 +20,7 @@ from typing import Any, Callable, Iterable, Sequence
 import dynbench
 from dynbench.adapters.run import LOG_FILE, method_build_id
 from dynbench.harness.atomic import atomic_write_bytes
+from dynbench.harness.errors import InputError
 from dynbench.harness.executors import RunTask, now_iso, spec_to_dict
 from dynbench.harness.methods import MethodSpec
 from dynbench.harness.results.keys import RunKey, hash_inputs, params_hash
@@ -122,6 +123,19 @@ class BatchSummary:
         }
 
 
+def build_info() -> dict[str, Any]:
+    """The commit the installed package was built from (``build_info.json``, written by the CMake
+    build), ``{"commit": None, ...}`` when it was not built from a git checkout."""
+    import json
+
+    path = Path(dynbench.__file__).with_name("build_info.json")
+    try:
+        info = json.loads(path.read_text())
+    except (OSError, ValueError):
+        return {"commit": None, "dirty": None}
+    return {"commit": info.get("commit") or None, "dirty": info.get("dirty") if info.get("commit") else None}
+
+
 def environment() -> dict[str, Any]:
     from dynbench.harness.registry import get_registry
 
@@ -131,6 +145,8 @@ def environment() -> dict[str, Any]:
     ]
     return {
         "dynbench_version": dynbench.__version__,
+        "dynbench_commit": build_info()["commit"],
+        "dynbench_commit_dirty": build_info()["dirty"],
         "python": platform.python_version(),
         "platform": platform.platform(),
         "plugins": plugins,
@@ -138,10 +154,15 @@ def environment() -> dict[str, Any]:
     }
 
 
-def _split_names(values: Iterable[str] | None) -> list[str]:
+def split_names(values: Iterable[str] | None, option: str = "--methods") -> list[str]:
+    """Comma-separated or repeated names, in order, each once. No values: ``[]`` (the caller's
+    default, "all"); values that name nothing (``--methods ","``) are an error, never "all"."""
+    values = list(values or ())
     names: list[str] = []
-    for value in values or ():
+    for value in values:
         names.extend(n.strip() for n in value.split(",") if n.strip())
+    if values and not names:
+        raise InputError(f"{option} {' '.join(map(repr, values))} names nothing; leave it out to take all")
     return list(dict.fromkeys(names))
 
 
@@ -163,14 +184,15 @@ def plan_batch(
     from dynbench.harness.sequences import resolve_sequence
 
     specs: list[MethodSpec] = []
-    for item in methods if methods is not None else []:
+    methods = None if methods is None else list(methods)
+    names = split_names([m for m in methods or () if not isinstance(m, MethodSpec)], "--methods")
+    for item in methods or ():
         if isinstance(item, MethodSpec):
             specs.append(item)
-        else:
-            specs.extend(registry.methods[name] for name in _split_names([item]))
-    if methods is None or not specs:
+    specs.extend(registry.methods[name] for name in names)
+    if not methods:
         specs = list(registry.methods)
-    dataset_names = _split_names(datasets) or [d.name for d in registry.datasets]
+    dataset_names = split_names(datasets, "--datasets") or [d.name for d in registry.datasets]
     metric_configs = tuple(sorted(m.config_id for m in registry.metrics))
 
     runs: list[PlannedRun] = []

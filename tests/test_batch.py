@@ -224,3 +224,29 @@ def test_bench_exits_1_and_names_the_invalid_run(tmp_path, sequences):
     assert done.returncode == 1, done.stdout + done.stderr
     assert "1 invalid" in done.stdout and "invalid: shortlabels on" in done.stdout, done.stdout
     assert "1 of 2 runs did not end ok" in done.stdout
+
+
+@pytest.mark.parametrize("option", ["--methods", "--datasets"])
+def test_a_names_option_that_names_nothing_is_refused_not_taken_as_all(tmp_path, option):
+    cli = str(Path(sys.executable).with_name("dynbench"))
+    done = subprocess.run([cli, "bench", option, ",", "--results", str(tmp_path / "results")],
+                          capture_output=True, text=True, timeout=60)
+    assert done.returncode == 1 and f"{option} ',' names nothing" in done.stderr, done.stderr
+    assert not (tmp_path / "results" / "records").exists() or not any((tmp_path / "results" / "records").iterdir())
+
+
+def test_a_record_names_the_commit_the_package_was_built_from(tmp_path, sequences):
+    from dynbench.harness.batch import build_info
+
+    root = Path(__file__).resolve().parents[1]
+    if not (root / ".git").exists():
+        pytest.skip("not a git checkout")
+    store = ResultsStore(tmp_path / "results")
+    run_batch(plan_batch(get_registry(), store, [get_registry().methods["keep_all"]], sequences[:1]), store,
+              LocalExecutor(1))
+    [record] = store.records()
+    commit = record["environment"]["dynbench_commit"]
+    assert commit == build_info()["commit"] and len(commit) == 40, record["environment"]
+    assert isinstance(record["environment"]["dynbench_commit_dirty"], bool)
+    known = subprocess.run(["git", "cat-file", "-e", f"{commit}^{{commit}}"], cwd=root, capture_output=True)
+    assert known.returncode == 0, f"{commit} is not a commit of this checkout"

@@ -70,7 +70,7 @@ def command(out_dir, datasets, methods, jobs, leaderboard_md, sample_dir, readme
       dynbench demo --leaderboard leaderboard/LEADERBOARD.md --sample leaderboard/results \\
         --readme README.md                                                    # make leaderboard
     """
-    from dynbench.harness.batch import Progress, _split_names, plan_batch, run_batch
+    from dynbench.harness.batch import Progress, plan_batch, run_batch, split_names
     from dynbench.harness.cli.bench_cmd import print_summary
     from dynbench.harness.executors import LocalExecutor
     from dynbench.harness.registry import get_registry
@@ -80,7 +80,7 @@ def command(out_dir, datasets, methods, jobs, leaderboard_md, sample_dir, readme
     from dynbench.leaderboard.report import table_one_markdown, with_readme_table, write_leaderboard
 
     registry = get_registry()
-    order = _split_names(datasets) or default_datasets()
+    order = split_names(datasets, "--datasets") or default_datasets()
     store = ResultsStore(out_dir / "results")
     echo_err = (lambda text: None) if quiet else (lambda text: click.echo(text, err=True))
     runs = plan_batch(registry, store, methods or None, order,

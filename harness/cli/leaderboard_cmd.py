@@ -24,13 +24,13 @@ def command(results, out_md, datasets, runtime_dataset, no_plots, no_maps) -> No
       dynbench leaderboard results/
       dynbench leaderboard results/ --out site/LEADERBOARD.md --datasets synthetic/kitti-urban,synthetic/av2-city
     """
-    from dynbench.harness.batch import _split_names
+    from dynbench.harness.batch import split_names
     from dynbench.harness.results import ResultsStore
     from dynbench.leaderboard.report import table_one_markdown, write_leaderboard
 
     store = ResultsStore(results, create=False)
     store.compact()
-    order = _split_names(datasets) or None
+    order = split_names(datasets, "--datasets") or None
     write_leaderboard(store, out_md, datasets=order, runtime_dataset=runtime_dataset, plots=not no_plots,
                       bev=not no_maps)
     click.echo(table_one_markdown(store, order))
