@@ -147,6 +147,12 @@ class HeaderParser {
              std::to_string(field.size));
       }
       if (field.count == 0) fail("field '" + printable(field.name) + "' has COUNT 0");
+      // A crafted COUNT must not wrap the record size around: every reader indexes with it.
+      constexpr std::size_t kMax = std::numeric_limits<std::size_t>::max();
+      if (field.count > kMax / field.size) {
+        fail("field '" + printable(field.name) + "': SIZE x COUNT overflows");
+      }
+      if (field.bytes() > kMax - offset) fail("the point record size (the sum of SIZE x COUNT) overflows");
       offset += field.bytes();
       header_.fields.push_back(std::move(field));
     }

@@ -5,6 +5,7 @@
 #include <fstream>
 #include <limits>
 #include <string>
+#include <type_traits>
 #include <vector>
 
 #include "dynbench/file_error.hpp"
@@ -40,6 +41,19 @@ void with_field_type(const PcdField& field, Visit&& visit) {
   }
 }
 
+// A stored value as float. A finite double beyond float's range is undefined behaviour to cast,
+// so it becomes the infinity of its sign (what IEEE rounding gives): a non-finite coordinate,
+// which every method treats as such. Integers of any width are in float's range.
+template <typename T>
+float to_float(T v) {
+  if constexpr (std::is_same_v<T, double>) {
+    constexpr double kMax = std::numeric_limits<float>::max();
+    if (v > kMax) return std::numeric_limits<float>::infinity();
+    if (v < -kMax) return -std::numeric_limits<float>::infinity();
+  }
+  return static_cast<float>(v);
+}
+
 // Reads `n` values spaced `stride` bytes apart into `store(i, value)`. memcpy: the values are
 // unaligned; PCD is little-endian, like every host this builds for.
 template <typename Store>
@@ -51,7 +65,7 @@ void read_field(const unsigned char* first, std::size_t stride, std::size_t n, c
     for (std::size_t i = 0; i < n; ++i, value += stride) {
       T v;
       std::memcpy(&v, value, sizeof v);
-      store(i, static_cast<float>(v));
+      store(i, to_float(v));
     }
   });
 }
@@ -234,9 +248,9 @@ void read_ascii(std::string_view data, const PcdHeader& header, const WantedFiel
                                   std::string(word.substr(0, 32)) + "' is not a number");
       }
       if (k < 3) {
-        cloud.points[point][k] = static_cast<float>(value);
+        cloud.points[point][k] = to_float(value);
       } else {
-        cloud.intensity[point] = static_cast<float>(value);
+        cloud.intensity[point] = to_float(value);
       }
     }
     ++point;

@@ -2,6 +2,7 @@
 
 #include <cstring>
 #include <fstream>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -216,6 +217,35 @@ TEST(PcdRead, BadHeaders) {
   EXPECT_PRED2(contains,
                error_of("FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nWIDTH abc\nDATA binary\n"),
                "WIDTH 'abc'");
+}
+
+TEST(PcdRead, CraftedCountsCannotWrapTheRecordSize) {
+  // 8 x 2^61 is 2^64: a record size of 0 once wrapped.
+  EXPECT_PRED2(contains,
+               error_of("FIELDS x y z pad\nSIZE 4 4 4 8\nTYPE F F F F\nCOUNT 1 1 1 2305843009213693952\n"
+                        "WIDTH 1\nDATA binary\n" + std::string(12, '\0')),
+               "field 'pad': SIZE x COUNT overflows");
+  // 12 + (2^64 - 3) wraps to 9, and in ascii the column count to 0 (a division by zero).
+  const std::string wraps = "FIELDS x y z pad\nSIZE 4 4 4 1\nTYPE F F F U\nCOUNT 1 1 1 18446744073709551613\n"
+                            "WIDTH 1\nDATA ";
+  EXPECT_PRED2(contains, error_of(wraps + "ascii\n1 2 3\n"), "the point record size");
+  EXPECT_PRED2(contains, error_of(wraps + "binary\n" + std::string(12, '\0')), "overflows");
+}
+
+TEST(PcdRead, AsciiValuesBeyondFloatBecomeInfinities) {
+  const PcdFile file = parse_pcd("FIELDS x y z\nSIZE 8 8 8\nTYPE F F F\nWIDTH 1\nDATA ascii\n1e300 -1e300 2\n", "a.pcd");
+  EXPECT_EQ(file.cloud.points[0].x(), std::numeric_limits<float>::infinity());
+  EXPECT_EQ(file.cloud.points[0].y(), -std::numeric_limits<float>::infinity());
+  EXPECT_EQ(file.cloud.points[0].z(), 2.0f);
+}
+
+TEST(PcdRead, BinaryDoublesBeyondFloatBecomeInfinities) {
+  double values[3] = {1e300, -1e300, 0.5};
+  std::string data(reinterpret_cast<const char*>(values), sizeof values);
+  const PcdFile file = parse_pcd("FIELDS x y z\nSIZE 8 8 8\nTYPE F F F\nWIDTH 1\nDATA binary\n" + data, "b.pcd");
+  EXPECT_EQ(file.cloud.points[0].x(), std::numeric_limits<float>::infinity());
+  EXPECT_EQ(file.cloud.points[0].y(), -std::numeric_limits<float>::infinity());
+  EXPECT_EQ(file.cloud.points[0].z(), 0.5f);
 }
 
 TEST(PcdRead, NoXyz) {

@@ -20,6 +20,7 @@ struct PcdField {
   std::size_t count = 1;   // elements per point
   std::size_t offset = 0;  // byte offset within one point record (binary layout)
 
+  // parse_pcd_header() has checked that this and the record's sum of them do not overflow.
   std::size_t bytes() const noexcept { return size * count; }
 };
 
