@@ -10,7 +10,7 @@ APT_PACKAGES := libusb-1.0-0 libgomp1 g++ cmake ninja-build pkg-config \
 	libeigen3-dev liboctomap-dev libnanoflann-dev libtbb-dev libgtest-dev python3-venv
 PYTEST_ARGS ?=
 
-.PHONY: demo leaderboard test test-all bench system-deps venv install clean
+.PHONY: demo leaderboard test test-slow test-all bench system-deps venv install clean
 
 # The end-to-end job: the simulator suite, every method, demo-out/LEADERBOARD.md with its plots,
 # Table I on stdout. It writes only under demo-out/ (untracked): never the committed leaderboard.
@@ -25,6 +25,11 @@ leaderboard: install
 
 test: install
 	$(BIN)/pytest -m "not slow" $(PYTEST_ARGS)
+
+# The slow tests alone (interrupted and concurrent batches, the Dask cluster, the examples, the
+# full-scale method checks): CI runs them after `make test`.
+test-slow: install
+	$(BIN)/pytest -m slow $(PYTEST_ARGS)
 
 test-all: install
 	$(BIN)/pytest $(PYTEST_ARGS)
