@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <stdexcept>
 
 #include <nanoflann.hpp>
 
@@ -78,8 +79,16 @@ std::uint64_t voxel_key(const Eigen::Vector3f& p, double inverse_size) {
   constexpr std::int64_t kOffset = std::int64_t{1} << 20;
   constexpr std::uint64_t kMask = (std::uint64_t{1} << 21) - 1;
   const auto cell = [&](float v) {
-    const auto c = static_cast<std::int64_t>(std::floor(static_cast<double>(v) * inverse_size));
-    return static_cast<std::uint64_t>(c + kOffset) & kMask;
+    const double scaled = std::floor(static_cast<double>(v) * inverse_size);
+    // Checked before the cast: a double beyond int64 is undefined behaviour to convert.
+    if (!(scaled >= -static_cast<double>(kOffset) && scaled < static_cast<double>(kOffset))) {
+      char what[160];
+      std::snprintf(what, sizeof what,
+                    "coordinate %.9g is beyond the +-%.9g m a %.9g m voxel grid can index", v,
+                    static_cast<double>(kOffset) / inverse_size, 1.0 / inverse_size);
+      throw std::out_of_range(what);
+    }
+    return static_cast<std::uint64_t>(static_cast<std::int64_t>(scaled) + kOffset) & kMask;
   };
   return (cell(p.x()) << 42) | (cell(p.y()) << 21) | cell(p.z());
 }

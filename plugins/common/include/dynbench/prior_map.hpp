@@ -44,7 +44,9 @@ struct VoxelGrid {
 
 VoxelGrid voxelize(const std::vector<Eigen::Vector3f>& points, double size);
 
-// The integer cell of `p` in a grid of edge `size`, packed into 64 bits (21 bits per axis).
+// The integer cell of `p` (finite) in a grid of edge `size`, packed into 64 bits (21 bits per
+// axis). Throws std::out_of_range for a coordinate whose cell does not fit 21 bits (beyond
+// +-2^20 cells, +-104.8576 km at 0.1 m): such cells would wrap onto others.
 std::uint64_t voxel_key(const Eigen::Vector3f& p, double inverse_size);
 
 // Per input point (the concatenated scans): kDynamic when the prior map point it corresponds to
