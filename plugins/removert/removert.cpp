@@ -12,7 +12,10 @@ namespace dynbench::removert {
 
 namespace {
 
-constexpr float kRadToDeg = 57.29577951308232F;
+constexpr double kPi = 3.14159265358979323846;  // M_PI
+
+// The build's rad2deg: a float argument, the product and quotient in double.
+float degrees(float radians) { return static_cast<float>(static_cast<double>(radians) * 180.0 / kPi); }
 
 std::vector<double> resolutions(const Params& params, const std::string& key,
                                 const std::vector<double>& fallback) {
@@ -23,8 +26,10 @@ std::vector<double> resolutions(const Params& params, const std::string& key,
   return values;
 }
 
+// The build's resetRimgSize: FOV and resolution as floats, their product rounded.
 int pixels(double fov, double resolution) {
-  return std::max(1, static_cast<int>(std::lround(fov * resolution)));
+  const float n = std::round(static_cast<float>(fov) * static_cast<float>(resolution));
+  return std::max(1, static_cast<int>(n));
 }
 
 }  // namespace
@@ -45,25 +50,29 @@ Config config_from(const Params& params) {
   const std::int64_t gap = params.get_int("keyframe_gap", d.keyframe_gap);
   if (gap < 1 || gap > 1000000) params.reject("keyframe_gap", "must be in [1, 1000000]");
   c.keyframe_gap = static_cast<int>(gap);
+  c.pose_rotation = params.get_bool("pose_rotation", d.pose_rotation);
+  c.signed_difference = params.get_bool("signed_difference", d.signed_difference);
   c.revert = params.get_bool("revert", d.revert);
   c.revert_resolutions = resolutions(params, "revert_resolution_list", d.revert_resolutions);
   return c;
 }
 
 RangeImage::RangeImage(double vfov_deg, double hfov_deg, double resolution)
-    : vfov_(vfov_deg),
-      hfov_(hfov_deg),
+    : vfov_(static_cast<float>(vfov_deg)),
+      hfov_(static_cast<float>(hfov_deg)),
       rows_(pixels(vfov_deg, resolution)),
       cols_(pixels(hfov_deg, resolution)),
       range_(static_cast<std::size_t>(rows_) * static_cast<std::size_t>(cols_), kEmpty),
       index_(range_.size(), kNoPoint) {}
 
+// Float throughout, in the build's order of operations (scan2RangeImg / map2RangeImg): a double
+// version moves points that lie within a rounding error of a pixel border.
 int RangeImage::pixel(float elevation_deg, float azimuth_deg) const {
-  const double row = std::round(rows_ * (1.0 - (elevation_deg + vfov_ / 2.0) / vfov_));
-  const double col = std::round(cols_ * ((azimuth_deg + hfov_ / 2.0) / hfov_));
-  const int r = static_cast<int>(std::clamp(row, 0.0, static_cast<double>(rows_ - 1)));
-  const int c = static_cast<int>(std::clamp(col, 0.0, static_cast<double>(cols_ - 1)));
-  return r * cols_ + c;
+  float row = std::round(static_cast<float>(rows_) * (1.0F - (elevation_deg + vfov_ / 2.0F) / vfov_));
+  float col = std::round(static_cast<float>(cols_) * ((azimuth_deg + hfov_ / 2.0F) / hfov_));
+  row = std::min(std::max(row, 0.0F), static_cast<float>(rows_ - 1));
+  col = std::min(std::max(col, 0.0F), static_cast<float>(cols_ - 1));
+  return static_cast<int>(row) * cols_ + static_cast<int>(col);
 }
 
 void RangeImage::clear() {
@@ -80,19 +89,39 @@ void RangeImage::merge(const RangeImage& other) {
   }
 }
 
+// The build's cart2sph, scalar (no SIMD reordering of the sums).
 Spherical to_spherical(const Eigen::Vector3f& p) {
-  const float range = p.norm();
-  const float horizontal = std::sqrt(p.x() * p.x() + p.y() * p.y());
-  return {range, std::atan2(p.z(), horizontal) * kRadToDeg, std::atan2(p.y(), p.x()) * kRadToDeg};
+  const float x = p.x();
+  const float y = p.y();
+  const float z = p.z();
+  const float azimuth = std::atan2(y, x);
+  const float elevation = std::atan2(z, std::sqrt(x * x + y * y));
+  const float range = std::sqrt(x * x + y * y + z * z);
+  return {range, degrees(elevation), degrees(azimuth)};
 }
 
 namespace {
 
+// A world point relative to the scan's sensor. The build subtracts the VIEWPOINT translation
+// (as floats) and ignores its rotation: the images are world-aligned around the sensor, so a
+// pitched or rolled sensor's rows are not its beams. `rotate` (pose_rotation) uses the full pose.
+struct SensorFrame {
+  Eigen::Vector3f origin;
+  Eigen::Matrix3f to_sensor;
+  bool rotate;
+
+  Spherical operator()(const Eigen::Vector3f& world) const {
+    const Eigen::Vector3f relative = world - origin;
+    return to_spherical(rotate ? Eigen::Vector3f(to_sensor * relative) : relative);
+  }
+};
+
 // Projects the `selected` map points (all when empty) into one image per resolution, in
-// parallel: each thread fills its own images, merged afterwards.
+// parallel: each thread fills its own images, merged afterwards in thread order, so that of
+// equal ranges the lowest index stays, as in a serial loop.
 void project_map(const std::vector<Eigen::Vector3f>& points, const std::vector<std::uint8_t>* selected,
-                 const Eigen::Matrix3f& rotation, const Eigen::Vector3f& origin,
-                 std::vector<std::vector<RangeImage>>& per_thread, std::vector<RangeImage>& out) {
+                 const SensorFrame& frame, std::vector<std::vector<RangeImage>>& per_thread,
+                 std::vector<RangeImage>& out) {
   const auto n = static_cast<std::ptrdiff_t>(points.size());
 #pragma omp parallel
   {
@@ -102,7 +131,7 @@ void project_map(const std::vector<Eigen::Vector3f>& points, const std::vector<s
     for (std::ptrdiff_t i = 0; i < n; ++i) {
       const auto k = static_cast<std::size_t>(i);
       if (selected != nullptr && !(*selected)[k]) continue;
-      const Spherical s = to_spherical(rotation * (points[k] - origin));
+      const Spherical s = frame(points[k]);
       for (RangeImage& image : mine) {
         image.add(image.pixel(s.elevation_deg, s.azimuth_deg), s.range, static_cast<std::uint32_t>(k));
       }
@@ -138,17 +167,17 @@ Result run(const PointCloud& map, const Sequence& sequence, const Config& config
       const Timer timer;
       const Scan& scan = sequence.scans[frame];
       const Eigen::Isometry3d pose = scan.sensor_pose();
-      const Eigen::Matrix3f to_sensor = pose.linear().transpose().cast<float>();
-      const Eigen::Vector3f origin = pose.translation().cast<float>();
+      const SensorFrame sensor{pose.translation().cast<float>(), pose.linear().transpose().cast<float>(),
+                               config.pose_rotation};
       for (RangeImage& image : scan_images) image.clear();
       for (const Eigen::Vector3f& p : scan.cloud.points) {
         if (!p.allFinite()) continue;
-        const Spherical s = to_spherical(to_sensor * (p - origin));
+        const Spherical s = sensor(p);
         for (RangeImage& image : scan_images) image.add(image.pixel(s.elevation_deg, s.azimuth_deg), s.range, 0);
       }
       // Removing projects the whole map (the benchmark never shrinks it: a pixel's nearest
       // point hides the ones behind it); reverting projects only the points removed so far.
-      project_map(points, reverting ? &dynamic : nullptr, to_sensor, origin, per_thread, map_images);
+      project_map(points, reverting ? &dynamic : nullptr, sensor, per_thread, map_images);
       for (std::size_t r = 0; r < map_images.size(); ++r) {
         const RangeImage& scan_image = scan_images[r];
         const RangeImage& map_image = map_images[r];
@@ -156,12 +185,17 @@ Result run(const PointCloud& map, const Sequence& sequence, const Config& config
           const float scan_range = scan_image.range(px);
           const std::uint32_t index = map_image.index(px);
           if (scan_range >= RangeImage::kEmpty || index == RangeImage::kNoPoint) continue;
-          const float difference = scan_range - map_image.range(px);
+          const float signed_difference = scan_range - map_image.range(px);
+          const float difference = std::abs(signed_difference);
           if (reverting) {
-            if (std::abs(difference) <= ratio * scan_range) dynamic[index] = 0;
-          } else if (difference > ratio * scan_range) {
-            dynamic[index] = 1;
+            if (difference <= ratio * scan_range) dynamic[index] = 0;
+            continue;
           }
+          // The build takes |scan - map| (cv::absdiff), so a map point behind the scan's is
+          // removed too; with the scan part of the map that needs a map that differs from
+          // the concatenated scans. signed_difference keeps only the seen-through ones (eq. 1).
+          const float tested = config.signed_difference ? signed_difference : difference;
+          if (tested < kValidDifferenceBound && tested > ratio * scan_range) dynamic[index] = 1;
         }
       }
       if (!reverting) result.timings.push_back({frame, timer.seconds()});

@@ -1,7 +1,8 @@
-// Removert (Kim and Kim, IROS 2020), as the DynamicMap benchmark runs it: multi-resolution range
-// images of each scan and of the prior map in the scan's frame; a map point nearer than the scan
-// in its pixel (the scan sees through it) is removed. The original's revert stage is an option,
-// off by default as in the benchmark. docs/methods/removert.md has the details.
+// Removert (Kim and Kim, IROS 2020), as the DynamicMap benchmark's build runs it
+// (Kin-Zhang/removert eb10a37): multi-resolution range images of each scan and of the whole prior
+// map around the scan's origin; a map point whose range differs from the scan's in its pixel by
+// more than 5 % of the scan's range is removed. The original's revert stage is an option, off by
+// default as in the benchmark. docs/methods/removert.md has the details.
 #pragma once
 
 #include <cstddef>
@@ -18,21 +19,29 @@
 
 namespace dynbench::removert {
 
-// Defaults: the benchmark's KITTI configuration.
+// Defaults: what the published build does with config/params_kitti.yaml. That build reads only
+// the FOVs and the resolution list from the file, so the file's downsample_voxel_size (0.01) and
+// keyframe_gap (5) are not applied: no downsampling, every scan.
 struct Config {
   double vfov_deg = 50.0;                              // sequence_vfov: [-vfov/2, vfov/2]
   double hfov_deg = 360.0;                             // sequence_hfov
   std::vector<double> remove_resolutions{2.5, 2.2, 2.0};  // pixels per degree ("magnifier ratio")
-  double downsample_voxel_size = 0.01;                 // [m] of the prior map (0: none)
-  double dynamic_threshold_ratio = 0.05;               // removed when nearer by > ratio x range
+  double downsample_voxel_size = 0.0;                  // [m] of the prior map (0: none)
+  double dynamic_threshold_ratio = 0.05;               // removed when the ranges differ by > ratio x range
   int keyframe_gap = 1;                                // every this-th scan is compared
+  bool pose_rotation = false;                          // rotate into the sensor frame (the build: no)
+  bool signed_difference = false;                      // only map points nearer than the scan (the build: |diff|)
   bool revert = false;                                 // the original paper's revert stage
   std::vector<double> revert_resolutions{1.0, 0.9};
 };
 
 Config config_from(const Params& params);
 
-// One range image: per pixel the nearest range and which point it came from.
+// Differences of this size or more [m] are ignored (the build's kValidDiffUpperBound).
+constexpr float kValidDifferenceBound = 200.0F;
+
+// One range image: per pixel the nearest range and which point it came from. The pixel
+// arithmetic is the build's, in float, so that points on a pixel border land where it put them.
 class RangeImage {
  public:
   static constexpr float kEmpty = 1e30F;
@@ -42,32 +51,33 @@ class RangeImage {
 
   int rows() const { return rows_; }
   int cols() const { return cols_; }
-  // The pixel of a point at elevation/azimuth [deg] in the sensor frame; out-of-FOV elevations
-  // are clamped to the first/last row, as the benchmark does.
+  // The pixel of a point at elevation/azimuth [deg]; out-of-FOV elevations are clamped to the
+  // first/last row, as the build does.
   int pixel(float elevation_deg, float azimuth_deg) const;
   void clear();
+  // Strictly nearer replaces: of equal ranges the first added stays.
   void add(int pixel, float range, std::uint32_t index) {
     if (range < range_[static_cast<std::size_t>(pixel)]) {
       range_[static_cast<std::size_t>(pixel)] = range;
       index_[static_cast<std::size_t>(pixel)] = index;
     }
   }
-  // Keeps, per pixel, the nearer of this image and `other` (same shape).
+  // Keeps, per pixel, the nearer of this image and `other` (same shape; ties keep this one's).
   void merge(const RangeImage& other);
   float range(int pixel) const { return range_[static_cast<std::size_t>(pixel)]; }
   std::uint32_t index(int pixel) const { return index_[static_cast<std::size_t>(pixel)]; }
   int size() const { return rows_ * cols_; }
 
  private:
-  double vfov_;
-  double hfov_;
+  float vfov_;
+  float hfov_;
   int rows_;
   int cols_;
   std::vector<float> range_;
   std::vector<std::uint32_t> index_;
 };
 
-// Range [m], elevation and azimuth [deg] of a point in the sensor frame.
+// Range [m], elevation and azimuth [deg] of a point relative to the sensor origin.
 struct Spherical {
   float range;
   float elevation_deg;
