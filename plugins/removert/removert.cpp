@@ -65,16 +65,6 @@ RangeImage::RangeImage(double vfov_deg, double hfov_deg, double resolution)
       range_(static_cast<std::size_t>(rows_) * static_cast<std::size_t>(cols_), kEmpty),
       index_(range_.size(), kNoPoint) {}
 
-// Float throughout, in the build's order of operations (scan2RangeImg / map2RangeImg): a double
-// version moves points that lie within a rounding error of a pixel border.
-int RangeImage::pixel(float elevation_deg, float azimuth_deg) const {
-  float row = std::round(static_cast<float>(rows_) * (1.0F - (elevation_deg + vfov_ / 2.0F) / vfov_));
-  float col = std::round(static_cast<float>(cols_) * ((azimuth_deg + hfov_ / 2.0F) / hfov_));
-  row = std::min(std::max(row, 0.0F), static_cast<float>(rows_ - 1));
-  col = std::min(std::max(col, 0.0F), static_cast<float>(cols_ - 1));
-  return static_cast<int>(row) * cols_ + static_cast<int>(col);
-}
-
 void RangeImage::clear() {
   std::fill(range_.begin(), range_.end(), kEmpty);
   std::fill(index_.begin(), index_.end(), kNoPoint);

@@ -5,6 +5,7 @@
 // default as in the benchmark. docs/methods/removert.md has the details.
 #pragma once
 
+#include <algorithm>
 #include <cstddef>
 #include <cstdint>
 #include <vector>
@@ -52,8 +53,14 @@ class RangeImage {
   int rows() const { return rows_; }
   int cols() const { return cols_; }
   // The pixel of a point at elevation/azimuth [deg]; out-of-FOV elevations are clamped to the
-  // first/last row, as the build does.
-  int pixel(float elevation_deg, float azimuth_deg) const;
+  // first/last row, as the build does. Float throughout, in the build's order of operations
+  // (scan2RangeImg / map2RangeImg): a double version moves points that lie within a rounding
+  // error of a pixel border.
+  int pixel(float elevation_deg, float azimuth_deg) const {
+    const float row = static_cast<float>(rows_) * (1.0F - (elevation_deg + vfov_ / 2.0F) / vfov_);
+    const float col = static_cast<float>(cols_) * ((azimuth_deg + hfov_ / 2.0F) / hfov_);
+    return round_clamped(row, rows_ - 1) * cols_ + round_clamped(col, cols_ - 1);
+  }
   void clear();
   // Strictly nearer replaces: of equal ranges the first added stays.
   void add(int pixel, float range, std::uint32_t index) {
@@ -69,6 +76,15 @@ class RangeImage {
   int size() const { return rows_ * cols_; }
 
  private:
+  // min(max(std::round(v), 0), last) for a finite v, without the libm call: round is monotone
+  // and the bounds are integers, so clamping first changes nothing, and on [0, last] rounding
+  // half away from zero is the truncation plus one when the (exact) fraction is >= 0.5.
+  static int round_clamped(float v, int last) {
+    v = std::min(std::max(v, 0.0F), static_cast<float>(last));
+    const int i = static_cast<int>(v);
+    return v - static_cast<float>(i) >= 0.5F ? i + 1 : i;
+  }
+
   float vfov_;
   float hfov_;
   int rows_;
