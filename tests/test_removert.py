@@ -17,12 +17,40 @@ def removert():
 
 
 def test_removert_declares_the_benchmark_defaults(removert):
+    """The defaults are what the published build runs with params_kitti.yaml: it reads the FOVs
+    and the resolution list, not the file's downsample_voxel_size (0.01) or keyframe_gap (5)."""
     defaults = {p.name: p.default for p in removert.parameters}
     assert sum(p.tunable for p in removert.parameters) == 6  # Table II
     assert defaults["sequence_vfov"] == 50.0 and defaults["sequence_hfov"] == 360.0
     assert defaults["remove_resolution_list"] == (2.5, 2.2, 2.0)
-    assert defaults["downsample_voxel_size"] == 0.01 and defaults["revert"] is False
-    assert removert.offline and "av2" in removert.presets
+    assert defaults["downsample_voxel_size"] == 0.0 and defaults["keyframe_gap"] == 1
+    assert defaults["dynamic_threshold_ratio"] == 0.05
+    assert defaults["pose_rotation"] is False and defaults["signed_difference"] is False
+    assert defaults["revert"] is False
+    assert removert.offline
+
+
+def test_dataset_presets_are_the_yaml_files(removert):
+    """params_kitti.yaml and params_av.yaml (Kin-Zhang/removert eb10a37), the keys the build
+    reads (plus params_av's downsample_voxel_size, which it also writes as 0)."""
+    assert removert.presets["kitti"] == {
+        "sequence_vfov": 50.0, "sequence_hfov": 360.0, "remove_resolution_list": (2.5, 2.2, 2.0)}
+    assert removert.presets["av2"] == {
+        "sequence_vfov": 50.0, "sequence_hfov": 360.0, "remove_resolution_list": (2.5, 1.5),
+        "downsample_voxel_size": 0.0}
+    kitti = removert.resolve_parameters(None, "kitti")
+    assert kitti == removert.resolve_parameters(None, None)
+
+
+def test_correction_presets(removert):
+    presets = removert.presets
+    assert presets["full_pose"] == {"pose_rotation": True}
+    assert presets["signed"] == {"signed_difference": True}
+    assert presets["downsample"] == {"downsample_voxel_size": 0.01}
+    assert presets["corrected"] == {"pose_rotation": True, "signed_difference": True}
+    resolved = removert.resolve_parameters(None, "corrected")
+    assert resolved["pose_rotation"] is True and resolved["signed_difference"] is True
+    assert resolved["remove_resolution_list"] == (2.5, 2.2, 2.0)
 
 
 def test_removes_the_car_surface_the_last_scan_sees_through(removert, tmp_path):
