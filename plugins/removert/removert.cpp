@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <string>
 
 #include "dynbench/prior_map.hpp"
@@ -25,6 +26,10 @@ std::vector<double> resolutions(const Params& params, const std::string& key,
   }
   return values;
 }
+
+// [pixels] more than the float pipeline from an angle to row() / col() can be off the exact
+// value: a few float roundings of numbers below 1000 (~1e-4), with a margin.
+constexpr double kFloatSlack = 1e-3;
 
 // The build's resetRimgSize: FOV and resolution as floats, their product rounded.
 int pixels(double fov, double resolution) {
@@ -62,20 +67,21 @@ RangeImage::RangeImage(double vfov_deg, double hfov_deg, double resolution)
       hfov_(static_cast<float>(hfov_deg)),
       rows_(pixels(vfov_deg, resolution)),
       cols_(pixels(hfov_deg, resolution)),
-      range_(static_cast<std::size_t>(rows_) * static_cast<std::size_t>(cols_), kEmpty),
-      index_(range_.size(), kNoPoint) {}
+      row_centre_(rows_ * (1.0 - (static_cast<double>(vfov_) / 2.0) / vfov_)),
+      row_scale_(180.0 / kPi * rows_ / vfov_),
+      row_guard_(kFastAngleError * row_scale_ + kFloatSlack),
+      col_centre_(cols_ * ((static_cast<double>(hfov_) / 2.0) / hfov_)),
+      col_scale_(180.0 / kPi * cols_ / hfov_),
+      col_guard_(kFastAngleError * col_scale_ + kFloatSlack),
+      cells_(static_cast<std::size_t>(rows_) * static_cast<std::size_t>(cols_), Cell{kEmpty, kNoPoint}) {}
 
 void RangeImage::clear() {
-  std::fill(range_.begin(), range_.end(), kEmpty);
-  std::fill(index_.begin(), index_.end(), kNoPoint);
+  std::fill(cells_.begin(), cells_.end(), Cell{kEmpty, kNoPoint});
 }
 
 void RangeImage::merge(const RangeImage& other) {
-  for (std::size_t i = 0; i < range_.size(); ++i) {
-    if (other.range_[i] < range_[i]) {
-      range_[i] = other.range_[i];
-      index_[i] = other.index_[i];
-    }
+  for (std::size_t i = 0; i < cells_.size(); ++i) {
+    if (other.cells_[i].range < cells_[i].range) cells_[i] = other.cells_[i];
   }
 }
 
@@ -90,6 +96,50 @@ Spherical to_spherical(const Eigen::Vector3f& p) {
   return {range, degrees(elevation), degrees(azimuth)};
 }
 
+double fast_atan2(double y, double x) {
+  constexpr double kHalfPi = kPi / 2.0;
+  const double ax = std::abs(x);
+  const double ay = std::abs(y);
+  const double larger = std::max(ax, ay);
+  if (!(larger > 0.0)) return std::numeric_limits<double>::quiet_NaN();
+  // atan on [0, 1] by an odd minimax polynomial (error below 2e-6 rad), then the octant.
+  const double a = std::min(ax, ay) / larger;
+  const double s = a * a;
+  double t = (((((-0.01172120 * s + 0.05265332) * s - 0.11643287) * s + 0.19354346) * s - 0.33262347) * s +
+              0.99997726) * a;
+  if (ay > ax) t = kHalfPi - t;
+  if (x < 0.0) t = kPi - t;
+  return std::signbit(y) ? -t : t;  // atan2(-0, x < 0) is -pi
+}
+
+Projection::Projection(const Eigen::Vector3f& p)
+    : x_(p.x()),
+      y_(p.y()),
+      z_(p.z()),
+      horizontal_(std::sqrt(x_ * x_ + y_ * y_)),
+      range_(std::sqrt(x_ * x_ + y_ * y_ + z_ * z_)),
+      elevation_(fast_atan2(z_, horizontal_)),
+      azimuth_(fast_atan2(y_, x_)),
+      elevation_deg_(0.0F),
+      azimuth_deg_(0.0F) {}
+
+// As to_spherical().
+float Projection::exact_elevation_deg() {
+  if (!have_elevation_deg_) {
+    elevation_deg_ = degrees(std::atan2(z_, horizontal_));
+    have_elevation_deg_ = true;
+  }
+  return elevation_deg_;
+}
+
+float Projection::exact_azimuth_deg() {
+  if (!have_azimuth_deg_) {
+    azimuth_deg_ = degrees(std::atan2(y_, x_));
+    have_azimuth_deg_ = true;
+  }
+  return azimuth_deg_;
+}
+
 namespace {
 
 // A world point relative to the scan's sensor. The build subtracts the VIEWPOINT translation
@@ -100,9 +150,9 @@ struct SensorFrame {
   Eigen::Matrix3f to_sensor;
   bool rotate;
 
-  Spherical operator()(const Eigen::Vector3f& world) const {
+  Projection operator()(const Eigen::Vector3f& world) const {
     const Eigen::Vector3f relative = world - origin;
-    return to_spherical(rotate ? Eigen::Vector3f(to_sensor * relative) : relative);
+    return Projection(rotate ? Eigen::Vector3f(to_sensor * relative) : relative);
   }
 };
 
@@ -121,9 +171,9 @@ void project_map(const std::vector<Eigen::Vector3f>& points, const std::vector<s
     for (std::ptrdiff_t i = 0; i < n; ++i) {
       const auto k = static_cast<std::size_t>(i);
       if (selected != nullptr && !(*selected)[k]) continue;
-      const Spherical s = frame(points[k]);
+      Projection projection = frame(points[k]);
       for (RangeImage& image : mine) {
-        image.add(image.pixel(s.elevation_deg, s.azimuth_deg), s.range, static_cast<std::uint32_t>(k));
+        image.add(projection.pixel(image), projection.range(), static_cast<std::uint32_t>(k));
       }
     }
   }
@@ -162,8 +212,8 @@ Result run(const PointCloud& map, const Sequence& sequence, const Config& config
       for (RangeImage& image : scan_images) image.clear();
       for (const Eigen::Vector3f& p : scan.cloud.points) {
         if (!p.allFinite()) continue;
-        const Spherical s = sensor(p);
-        for (RangeImage& image : scan_images) image.add(image.pixel(s.elevation_deg, s.azimuth_deg), s.range, 0);
+        Projection projection = sensor(p);
+        for (RangeImage& image : scan_images) image.add(projection.pixel(image), projection.range(), 0);
       }
       // Removing projects the whole map (the benchmark never shrinks it: a pixel's nearest
       // point hides the ones behind it); reverting projects only the points removed so far.

@@ -52,27 +52,36 @@ class RangeImage {
 
   int rows() const { return rows_; }
   int cols() const { return cols_; }
-  // The pixel of a point at elevation/azimuth [deg]; out-of-FOV elevations are clamped to the
-  // first/last row, as the build does. Float throughout, in the build's order of operations
-  // (scan2RangeImg / map2RangeImg): a double version moves points that lie within a rounding
-  // error of a pixel border.
-  int pixel(float elevation_deg, float azimuth_deg) const {
-    const float row = static_cast<float>(rows_) * (1.0F - (elevation_deg + vfov_ / 2.0F) / vfov_);
-    const float col = static_cast<float>(cols_) * ((azimuth_deg + hfov_ / 2.0F) / hfov_);
-    return round_clamped(row, rows_ - 1) * cols_ + round_clamped(col, cols_ - 1);
+  // The row / column of a point at elevation / azimuth [deg]; out-of-FOV elevations are clamped
+  // to the first / last row, as the build does. Float throughout, in the build's order of
+  // operations (scan2RangeImg / map2RangeImg): a double version moves points that lie within a
+  // rounding error of a pixel border.
+  int row(float elevation_deg) const {
+    return round_clamped(static_cast<float>(rows_) * (1.0F - (elevation_deg + vfov_ / 2.0F) / vfov_), rows_ - 1);
+  }
+  int col(float azimuth_deg) const {
+    return round_clamped(static_cast<float>(cols_) * ((azimuth_deg + hfov_ / 2.0F) / hfov_), cols_ - 1);
+  }
+  int pixel(float elevation_deg, float azimuth_deg) const { return row(elevation_deg) * cols_ + col(azimuth_deg); }
+  // The same row / column from fast_atan2 angles [rad], or -1 where the angle lies too near a
+  // border to tell (within fast_atan2's error plus the float pipeline's rounding): the caller
+  // then takes row() / col() of the build's angle.
+  int fast_row(double elevation_rad) const {
+    return fast_round(row_centre_ - elevation_rad * row_scale_, row_guard_, rows_ - 1);
+  }
+  int fast_col(double azimuth_rad) const {
+    return fast_round(col_centre_ + azimuth_rad * col_scale_, col_guard_, cols_ - 1);
   }
   void clear();
   // Strictly nearer replaces: of equal ranges the first added stays.
   void add(int pixel, float range, std::uint32_t index) {
-    if (range < range_[static_cast<std::size_t>(pixel)]) {
-      range_[static_cast<std::size_t>(pixel)] = range;
-      index_[static_cast<std::size_t>(pixel)] = index;
-    }
+    Cell& cell = cells_[static_cast<std::size_t>(pixel)];
+    if (range < cell.range) cell = {range, index};
   }
   // Keeps, per pixel, the nearer of this image and `other` (same shape; ties keep this one's).
   void merge(const RangeImage& other);
-  float range(int pixel) const { return range_[static_cast<std::size_t>(pixel)]; }
-  std::uint32_t index(int pixel) const { return index_[static_cast<std::size_t>(pixel)]; }
+  float range(int pixel) const { return cells_[static_cast<std::size_t>(pixel)].range; }
+  std::uint32_t index(int pixel) const { return cells_[static_cast<std::size_t>(pixel)].index; }
   int size() const { return rows_ * cols_; }
 
  private:
@@ -84,13 +93,33 @@ class RangeImage {
     const int i = static_cast<int>(v);
     return v - static_cast<float>(i) >= 0.5F ? i + 1 : i;
   }
+  // round(t) clamped to [0, last], or -1 when t is within `guard` of a half-integer (or NaN).
+  static int fast_round(double t, double guard, int last) {
+    int i = static_cast<int>(t);
+    if (t < static_cast<double>(i)) --i;  // floor, for the |t| < 2^31 an angle gives
+    const double fraction = t - static_cast<double>(i);
+    if (!(std::abs(fraction - 0.5) > guard)) return -1;
+    if (fraction > 0.5) ++i;
+    return std::min(std::max(i, 0), last);
+  }
 
   float vfov_;
   float hfov_;
   int rows_;
   int cols_;
-  std::vector<float> range_;
-  std::vector<std::uint32_t> index_;
+  // t = centre -/+ angle [rad] x scale is the exact row / column coordinate before rounding.
+  double row_centre_;
+  double row_scale_;
+  double row_guard_;
+  double col_centre_;
+  double col_scale_;
+  double col_guard_;
+  // Range and index side by side: one cache line per add() (the map's adds are scattered).
+  struct Cell {
+    float range;
+    std::uint32_t index;
+  };
+  std::vector<Cell> cells_;
 };
 
 // Range [m], elevation and azimuth [deg] of a point relative to the sensor origin.
@@ -100,6 +129,44 @@ struct Spherical {
   float azimuth_deg;
 };
 Spherical to_spherical(const Eigen::Vector3f& p);
+
+// atan2(y, x) [rad] within kFastAngleError of std::atan2 (and so of the float atan2f the build
+// calls); NaN when x = y = 0. Binning by it, with the exact angle near pixel borders only,
+// avoids two atan2f calls per map point, scan and resolution, most of the method's time.
+constexpr double kFastAngleError = 1e-5;
+double fast_atan2(double y, double x);
+
+// A point's range and pixels in several images: the pixels from fast_atan2 angles, the build's
+// float angles (to_spherical) computed only where an image needs them. pixel() always equals
+// image.pixel() of to_spherical(p).
+class Projection {
+ public:
+  explicit Projection(const Eigen::Vector3f& p);
+  float range() const { return range_; }
+  int pixel(const RangeImage& image) {
+    int r = image.fast_row(elevation_);
+    if (r < 0) r = image.row(exact_elevation_deg());
+    int c = image.fast_col(azimuth_);
+    if (c < 0) c = image.col(exact_azimuth_deg());
+    return r * image.cols() + c;
+  }
+
+ private:
+  float exact_elevation_deg();
+  float exact_azimuth_deg();
+
+  float x_;
+  float y_;
+  float z_;
+  float horizontal_;
+  float range_;
+  double elevation_;
+  double azimuth_;
+  float elevation_deg_;
+  float azimuth_deg_;
+  bool have_elevation_deg_ = false;
+  bool have_azimuth_deg_ = false;
+};
 
 struct Result {
   std::vector<std::uint8_t> removed;   // per prior-map point

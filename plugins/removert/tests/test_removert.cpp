@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <random>
 #include <vector>
 
 #include <Eigen/Geometry>
@@ -139,6 +140,58 @@ TEST(Spherical, BitForBitTheBuilds) {
     EXPECT_EQ(s.range, std::sqrt(x * x + y * y + z * z));
     EXPECT_EQ(s.azimuth_deg, static_cast<float>(std::atan2(y, x) * 180.0 / M_PI));
     EXPECT_EQ(s.elevation_deg, static_cast<float>(std::atan2(z, std::sqrt(x * x + y * y)) * 180.0 / M_PI));
+  }
+}
+
+TEST(FastAtan2, WithinItsErrorBoundEverywhere) {
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  double worst = 0.0;
+  for (int i = 0; i < 1000000; ++i) {
+    const double scale = std::pow(10.0, 3.0 * u(rng));
+    const double y = u(rng) * scale;
+    const double x = u(rng) * scale;
+    worst = std::max(worst, std::abs(dynbench::removert::fast_atan2(y, x) - std::atan2(y, x)));
+  }
+  for (double y : {0.0, -0.0, 1.0, -1.0}) {
+    for (double x : {0.0, -0.0, 1.0, -1.0}) {
+      if (x == 0.0 && y == 0.0) continue;
+      worst = std::max(worst, std::abs(dynbench::removert::fast_atan2(y, x) - std::atan2(y, x)));
+    }
+  }
+  // Half the bound the guards use, leaving the rest for atan2f's own error (~1e-7 rad).
+  EXPECT_LT(worst, dynbench::removert::kFastAngleError / 2.0);
+  EXPECT_EQ(dynbench::removert::fast_atan2(-0.0, -1.0), -M_PI);  // the -180 deg column, not +180
+  EXPECT_TRUE(std::isnan(dynbench::removert::fast_atan2(0.0, 0.0)));
+}
+
+// Projection (fast angles, exact ones near borders) bins every point as the build's formula
+// does, on random points and on points within 1e-5 deg of a row or column border.
+TEST(Projection, EqualsTheBuildsPixelEverywhere) {
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  std::vector<RangeImage> images;
+  for (double resolution : {2.5, 2.2, 2.0, 1.5}) images.emplace_back(50.0, 360.0, resolution);
+  std::vector<Eigen::Vector3f> points{Eigen::Vector3f(0.0F, 0.0F, 0.0F), Eigen::Vector3f(0.0F, 0.0F, 3.0F),
+                                      Eigen::Vector3f(-5.0F, -0.0F, 1.0F), Eigen::Vector3f(-5.0F, 0.0F, 1.0F)};
+  for (int i = 0; i < 200000; ++i) {
+    const double range = 0.5 + 100.0 * u(rng);
+    points.push_back(at(range, -90.0 + 180.0 * u(rng), -180.0 + 360.0 * u(rng)));
+    const RangeImage& image = images[static_cast<std::size_t>(i) % images.size()];
+    const double row_border = (1.0 - (std::floor(u(rng) * image.rows()) + 0.5) / image.rows()) * 50.0 - 25.0;
+    const double col_border = (std::floor(u(rng) * image.cols()) + 0.5) / image.cols() * 360.0 - 180.0;
+    const double jitter = 2e-5 * (u(rng) - 0.5);
+    points.push_back(at(range, row_border + jitter, -180.0 + 360.0 * u(rng)));
+    points.push_back(at(range, -90.0 + 180.0 * u(rng), col_border + jitter));
+  }
+  for (const Eigen::Vector3f& p : points) {
+    const auto s = to_spherical(p);
+    dynbench::removert::Projection projection(p);
+    ASSERT_EQ(projection.range(), s.range);
+    for (const RangeImage& image : images) {
+      ASSERT_EQ(projection.pixel(image), image.pixel(s.elevation_deg, s.azimuth_deg))
+          << p.transpose() << " at " << image.rows() << " rows";
+    }
   }
 }
 
