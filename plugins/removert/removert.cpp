@@ -96,33 +96,6 @@ Spherical to_spherical(const Eigen::Vector3f& p) {
   return {range, degrees(elevation), degrees(azimuth)};
 }
 
-double fast_atan2(double y, double x) {
-  constexpr double kHalfPi = kPi / 2.0;
-  const double ax = std::abs(x);
-  const double ay = std::abs(y);
-  const double larger = std::max(ax, ay);
-  if (!(larger > 0.0)) return std::numeric_limits<double>::quiet_NaN();
-  // atan on [0, 1] by an odd minimax polynomial (error below 2e-6 rad), then the octant.
-  const double a = std::min(ax, ay) / larger;
-  const double s = a * a;
-  double t = (((((-0.01172120 * s + 0.05265332) * s - 0.11643287) * s + 0.19354346) * s - 0.33262347) * s +
-              0.99997726) * a;
-  if (ay > ax) t = kHalfPi - t;
-  if (x < 0.0) t = kPi - t;
-  return std::signbit(y) ? -t : t;  // atan2(-0, x < 0) is -pi
-}
-
-Projection::Projection(const Eigen::Vector3f& p)
-    : x_(p.x()),
-      y_(p.y()),
-      z_(p.z()),
-      horizontal_(std::sqrt(x_ * x_ + y_ * y_)),
-      range_(std::sqrt(x_ * x_ + y_ * y_ + z_ * z_)),
-      elevation_(fast_atan2(z_, horizontal_)),
-      azimuth_(fast_atan2(y_, x_)),
-      elevation_deg_(0.0F),
-      azimuth_deg_(0.0F) {}
-
 // As to_spherical().
 float Projection::exact_elevation_deg() {
   if (!have_elevation_deg_) {

@@ -7,7 +7,9 @@
 
 #include <algorithm>
 #include <cstddef>
+#include <cmath>
 #include <cstdint>
+#include <limits>
 #include <vector>
 
 #include <Eigen/Core>
@@ -134,14 +136,39 @@ Spherical to_spherical(const Eigen::Vector3f& p);
 // calls); NaN when x = y = 0. Binning by it, with the exact angle near pixel borders only,
 // avoids two atan2f calls per map point, scan and resolution, most of the method's time.
 constexpr double kFastAngleError = 1e-5;
-double fast_atan2(double y, double x);
+inline double fast_atan2(double y, double x) {
+  constexpr double kPi = 3.14159265358979323846;
+  constexpr double kHalfPi = kPi / 2.0;
+  const double ax = std::abs(x);
+  const double ay = std::abs(y);
+  const double larger = std::max(ax, ay);
+  if (!(larger > 0.0)) return std::numeric_limits<double>::quiet_NaN();
+  // atan on [0, 1] by an odd minimax polynomial (error below 2e-6 rad), then the octant.
+  const double a = std::min(ax, ay) / larger;
+  const double s = a * a;
+  double t = (((((-0.01172120 * s + 0.05265332) * s - 0.11643287) * s + 0.19354346) * s - 0.33262347) * s +
+              0.99997726) * a;
+  if (ay > ax) t = kHalfPi - t;
+  if (x < 0.0) t = kPi - t;
+  return std::signbit(y) ? -t : t;  // atan2(-0, x < 0) is -pi
+}
+
 
 // A point's range and pixels in several images: the pixels from fast_atan2 angles, the build's
 // float angles (to_spherical) computed only where an image needs them. pixel() always equals
 // image.pixel() of to_spherical(p).
 class Projection {
  public:
-  explicit Projection(const Eigen::Vector3f& p);
+  explicit Projection(const Eigen::Vector3f& p)
+      : x_(p.x()),
+        y_(p.y()),
+        z_(p.z()),
+        horizontal_(std::sqrt(x_ * x_ + y_ * y_)),
+        range_(std::sqrt(x_ * x_ + y_ * y_ + z_ * z_)),
+        elevation_(fast_atan2(z_, horizontal_)),
+        azimuth_(fast_atan2(y_, x_)),
+        elevation_deg_(0.0F),
+        azimuth_deg_(0.0F) {}
   float range() const { return range_; }
   int pixel(const RangeImage& image) {
     int r = image.fast_row(elevation_);
