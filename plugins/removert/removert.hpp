@@ -97,8 +97,9 @@ class RangeImage {
   }
   // round(t) clamped to [0, last], or -1 when t is within `guard` of a half-integer (or NaN).
   static int fast_round(double t, double guard, int last) {
+    if (!(std::abs(t) < 1e9)) return -1;  // NaN (a point at the origin): no int conversion
     int i = static_cast<int>(t);
-    if (t < static_cast<double>(i)) --i;  // floor, for the |t| < 2^31 an angle gives
+    if (t < static_cast<double>(i)) --i;  // floor
     const double fraction = t - static_cast<double>(i);
     if (!(std::abs(fraction - 0.5) > guard)) return -1;
     if (fraction > 0.5) ++i;
@@ -109,7 +110,8 @@ class RangeImage {
   float hfov_;
   int rows_;
   int cols_;
-  // t = centre -/+ angle [rad] x scale is the exact row / column coordinate before rounding.
+  // centre -/+ angle [rad] x scale is the row / column coordinate, in exact arithmetic, that
+  // row() / col() round.
   double row_centre_;
   double row_scale_;
   double row_guard_;
@@ -124,7 +126,8 @@ class RangeImage {
   std::vector<Cell> cells_;
 };
 
-// Range [m], elevation and azimuth [deg] of a point relative to the sensor origin.
+// Range [m], elevation and azimuth [deg] of a point relative to the sensor origin: the build's
+// cart2sph and rad2deg, the reference Projection bins by.
 struct Spherical {
   float range;
   float elevation_deg;
@@ -152,7 +155,6 @@ inline double fast_atan2(double y, double x) {
   if (x < 0.0) t = kPi - t;
   return std::signbit(y) ? -t : t;  // atan2(-0, x < 0) is -pi
 }
-
 
 // A point's range and pixels in several images: the pixels from fast_atan2 angles, the build's
 // float angles (to_spherical) computed only where an image needs them. pixel() always equals
