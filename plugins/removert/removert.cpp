@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <string>
 
 #include "dynbench/prior_map.hpp"
@@ -12,7 +13,10 @@ namespace dynbench::removert {
 
 namespace {
 
-constexpr float kRadToDeg = 57.29577951308232F;
+constexpr double kPi = 3.14159265358979323846;  // M_PI
+
+// The build's rad2deg: a float argument, the product and quotient in double.
+float degrees(float radians) { return static_cast<float>(static_cast<double>(radians) * 180.0 / kPi); }
 
 std::vector<double> resolutions(const Params& params, const std::string& key,
                                 const std::vector<double>& fallback) {
@@ -23,8 +27,14 @@ std::vector<double> resolutions(const Params& params, const std::string& key,
   return values;
 }
 
+// [pixels] more than the float pipeline from an angle to row() / col() can be off the exact
+// value: a few float roundings of numbers below 1000 (~1e-4), with a margin.
+constexpr double kFloatSlack = 1e-3;
+
+// The build's resetRimgSize: FOV and resolution as floats, their product rounded.
 int pixels(double fov, double resolution) {
-  return std::max(1, static_cast<int>(std::lround(fov * resolution)));
+  const float n = std::round(static_cast<float>(fov) * static_cast<float>(resolution));
+  return std::max(1, static_cast<int>(n));
 }
 
 }  // namespace
@@ -45,54 +55,86 @@ Config config_from(const Params& params) {
   const std::int64_t gap = params.get_int("keyframe_gap", d.keyframe_gap);
   if (gap < 1 || gap > 1000000) params.reject("keyframe_gap", "must be in [1, 1000000]");
   c.keyframe_gap = static_cast<int>(gap);
+  c.pose_rotation = params.get_bool("pose_rotation", d.pose_rotation);
+  c.signed_difference = params.get_bool("signed_difference", d.signed_difference);
   c.revert = params.get_bool("revert", d.revert);
   c.revert_resolutions = resolutions(params, "revert_resolution_list", d.revert_resolutions);
   return c;
 }
 
 RangeImage::RangeImage(double vfov_deg, double hfov_deg, double resolution)
-    : vfov_(vfov_deg),
-      hfov_(hfov_deg),
+    : vfov_(static_cast<float>(vfov_deg)),
+      hfov_(static_cast<float>(hfov_deg)),
       rows_(pixels(vfov_deg, resolution)),
       cols_(pixels(hfov_deg, resolution)),
-      range_(static_cast<std::size_t>(rows_) * static_cast<std::size_t>(cols_), kEmpty),
-      index_(range_.size(), kNoPoint) {}
-
-int RangeImage::pixel(float elevation_deg, float azimuth_deg) const {
-  const double row = std::round(rows_ * (1.0 - (elevation_deg + vfov_ / 2.0) / vfov_));
-  const double col = std::round(cols_ * ((azimuth_deg + hfov_ / 2.0) / hfov_));
-  const int r = static_cast<int>(std::clamp(row, 0.0, static_cast<double>(rows_ - 1)));
-  const int c = static_cast<int>(std::clamp(col, 0.0, static_cast<double>(cols_ - 1)));
-  return r * cols_ + c;
-}
+      row_centre_(rows_ * (1.0 - (static_cast<double>(vfov_) / 2.0) / vfov_)),
+      row_scale_(180.0 / kPi * rows_ / vfov_),
+      row_guard_(kFastAngleError * row_scale_ + kFloatSlack),
+      col_centre_(cols_ * ((static_cast<double>(hfov_) / 2.0) / hfov_)),
+      col_scale_(180.0 / kPi * cols_ / hfov_),
+      col_guard_(kFastAngleError * col_scale_ + kFloatSlack),
+      cells_(static_cast<std::size_t>(rows_) * static_cast<std::size_t>(cols_), Cell{kEmpty, kNoPoint}) {}
 
 void RangeImage::clear() {
-  std::fill(range_.begin(), range_.end(), kEmpty);
-  std::fill(index_.begin(), index_.end(), kNoPoint);
+  std::fill(cells_.begin(), cells_.end(), Cell{kEmpty, kNoPoint});
 }
 
 void RangeImage::merge(const RangeImage& other) {
-  for (std::size_t i = 0; i < range_.size(); ++i) {
-    if (other.range_[i] < range_[i]) {
-      range_[i] = other.range_[i];
-      index_[i] = other.index_[i];
-    }
+  for (std::size_t i = 0; i < cells_.size(); ++i) {
+    if (other.cells_[i].range < cells_[i].range) cells_[i] = other.cells_[i];
   }
 }
 
+// The build's cart2sph, scalar (no SIMD reordering of the sums).
 Spherical to_spherical(const Eigen::Vector3f& p) {
-  const float range = p.norm();
-  const float horizontal = std::sqrt(p.x() * p.x() + p.y() * p.y());
-  return {range, std::atan2(p.z(), horizontal) * kRadToDeg, std::atan2(p.y(), p.x()) * kRadToDeg};
+  const float x = p.x();
+  const float y = p.y();
+  const float z = p.z();
+  const float azimuth = std::atan2(y, x);
+  const float elevation = std::atan2(z, std::sqrt(x * x + y * y));
+  const float range = std::sqrt(x * x + y * y + z * z);
+  return {range, degrees(elevation), degrees(azimuth)};
+}
+
+// As to_spherical().
+float Projection::exact_elevation_deg() {
+  if (!have_elevation_deg_) {
+    elevation_deg_ = degrees(std::atan2(z_, horizontal_));
+    have_elevation_deg_ = true;
+  }
+  return elevation_deg_;
+}
+
+float Projection::exact_azimuth_deg() {
+  if (!have_azimuth_deg_) {
+    azimuth_deg_ = degrees(std::atan2(y_, x_));
+    have_azimuth_deg_ = true;
+  }
+  return azimuth_deg_;
 }
 
 namespace {
 
+// A world point relative to the scan's sensor. The build subtracts the VIEWPOINT translation
+// (as floats) and ignores its rotation: the images are world-aligned around the sensor, so a
+// pitched or rolled sensor's rows are not its beams. `rotate` (pose_rotation) uses the full pose.
+struct SensorFrame {
+  Eigen::Vector3f origin;
+  Eigen::Matrix3f to_sensor;
+  bool rotate;
+
+  Projection operator()(const Eigen::Vector3f& world) const {
+    const Eigen::Vector3f relative = world - origin;
+    return Projection(rotate ? Eigen::Vector3f(to_sensor * relative) : relative);
+  }
+};
+
 // Projects the `selected` map points (all when empty) into one image per resolution, in
-// parallel: each thread fills its own images, merged afterwards.
+// parallel: each thread fills its own images, merged afterwards in thread order, so that of
+// equal ranges the lowest index stays, as in a serial loop.
 void project_map(const std::vector<Eigen::Vector3f>& points, const std::vector<std::uint8_t>* selected,
-                 const Eigen::Matrix3f& rotation, const Eigen::Vector3f& origin,
-                 std::vector<std::vector<RangeImage>>& per_thread, std::vector<RangeImage>& out) {
+                 const SensorFrame& frame, std::vector<std::vector<RangeImage>>& per_thread,
+                 std::vector<RangeImage>& out) {
   const auto n = static_cast<std::ptrdiff_t>(points.size());
 #pragma omp parallel
   {
@@ -102,9 +144,9 @@ void project_map(const std::vector<Eigen::Vector3f>& points, const std::vector<s
     for (std::ptrdiff_t i = 0; i < n; ++i) {
       const auto k = static_cast<std::size_t>(i);
       if (selected != nullptr && !(*selected)[k]) continue;
-      const Spherical s = to_spherical(rotation * (points[k] - origin));
+      Projection projection = frame(points[k]);
       for (RangeImage& image : mine) {
-        image.add(image.pixel(s.elevation_deg, s.azimuth_deg), s.range, static_cast<std::uint32_t>(k));
+        image.add(projection.pixel(image), projection.range(), static_cast<std::uint32_t>(k));
       }
     }
   }
@@ -138,17 +180,17 @@ Result run(const PointCloud& map, const Sequence& sequence, const Config& config
       const Timer timer;
       const Scan& scan = sequence.scans[frame];
       const Eigen::Isometry3d pose = scan.sensor_pose();
-      const Eigen::Matrix3f to_sensor = pose.linear().transpose().cast<float>();
-      const Eigen::Vector3f origin = pose.translation().cast<float>();
+      const SensorFrame sensor{pose.translation().cast<float>(), pose.linear().transpose().cast<float>(),
+                               config.pose_rotation};
       for (RangeImage& image : scan_images) image.clear();
       for (const Eigen::Vector3f& p : scan.cloud.points) {
         if (!p.allFinite()) continue;
-        const Spherical s = to_spherical(to_sensor * (p - origin));
-        for (RangeImage& image : scan_images) image.add(image.pixel(s.elevation_deg, s.azimuth_deg), s.range, 0);
+        Projection projection = sensor(p);
+        for (RangeImage& image : scan_images) image.add(projection.pixel(image), projection.range(), 0);
       }
       // Removing projects the whole map (the benchmark never shrinks it: a pixel's nearest
       // point hides the ones behind it); reverting projects only the points removed so far.
-      project_map(points, reverting ? &dynamic : nullptr, to_sensor, origin, per_thread, map_images);
+      project_map(points, reverting ? &dynamic : nullptr, sensor, per_thread, map_images);
       for (std::size_t r = 0; r < map_images.size(); ++r) {
         const RangeImage& scan_image = scan_images[r];
         const RangeImage& map_image = map_images[r];
@@ -156,12 +198,17 @@ Result run(const PointCloud& map, const Sequence& sequence, const Config& config
           const float scan_range = scan_image.range(px);
           const std::uint32_t index = map_image.index(px);
           if (scan_range >= RangeImage::kEmpty || index == RangeImage::kNoPoint) continue;
-          const float difference = scan_range - map_image.range(px);
+          const float signed_difference = scan_range - map_image.range(px);
+          const float difference = std::abs(signed_difference);
           if (reverting) {
-            if (std::abs(difference) <= ratio * scan_range) dynamic[index] = 0;
-          } else if (difference > ratio * scan_range) {
-            dynamic[index] = 1;
+            if (difference <= ratio * scan_range) dynamic[index] = 0;
+            continue;
           }
+          // The build takes |scan - map| (cv::absdiff), so a map point behind the scan's is
+          // removed too; with the scan part of the map that needs a map that differs from
+          // the concatenated scans. signed_difference keeps only the seen-through ones (eq. 1).
+          const float tested = config.signed_difference ? signed_difference : difference;
+          if (tested < kValidDifferenceBound && tested > ratio * scan_range) dynamic[index] = 1;
         }
       }
       if (!reverting) result.timings.push_back({frame, timer.seconds()});
