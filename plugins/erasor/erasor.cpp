@@ -1,12 +1,15 @@
 #include "erasor.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
-#include <numeric>
+#include <limits>
 #include <string>
 
-#include <Eigen/Eigenvalues>
+#include <Eigen/SVD>
+#include <nanoflann.hpp>
 
+#include "dynbench/pcd_io.hpp"
 #include "dynbench/prior_map.hpp"
 #include "dynbench/threads.hpp"
 #include "dynbench/timer.hpp"
@@ -14,8 +17,6 @@
 namespace dynbench::erasor {
 
 namespace {
-
-constexpr double kTwoPi = 6.283185307179586;
 
 double positive(const Params& params, const std::string& key, double fallback) {
   const double value = params.get_double(key, fallback);
@@ -61,6 +62,14 @@ Config config_from(const Params& params) {
   c.voxelization_interval = at_least(params, "voxelization_interval", d.voxelization_interval, 1);
   c.removal_interval = at_least(params, "removal_interval", d.removal_interval, 1);
   c.sensor_height = params.get_double("sensor_height", d.sensor_height);
+  const std::string output = params.get_string("output", "working_map");
+  if (output == "working_map") {
+    c.output = Output::working_map;
+  } else if (output == "prior_map_points") {
+    c.output = Output::prior_map_points;
+  } else {
+    params.reject("output", "must be working_map or prior_map_points");
+  }
   return c;
 }
 
@@ -69,16 +78,18 @@ PolarGrid::PolarGrid(double max_range, int num_rings, int num_sectors)
       rings_(num_rings),
       sectors_(num_sectors),
       ring_size_(max_range / num_rings),
-      sector_size_(kTwoPi / num_sectors) {}
+      sector_size_(2 * kBenchmarkPi / num_sectors) {}
 
 namespace {
 
 constexpr double kPi = 3.141592653589793;
 constexpr double kHalfPi = 1.5707963267948966;
+constexpr double kTwoPi = 6.283185307179586;
 
 // atan2(y, x) mapped to [0, 2 pi), within kFastAngleError of it (for (x, y) != 0): atan on
 // [0, 1] by an odd polynomial (max error 1.7e-6 rad), then the octant. Five times cheaper than
-// std::atan2, which binning every map point of every compared scan spent most of its time in.
+// std::atan2; the benchmark's theta differs from it by 2 (pi - kBenchmarkPi) < 2e-10 below the
+// x axis, far inside the guard.
 constexpr double kFastAngleError = 1e-5;
 
 double fast_angle(double y, double x) {
@@ -96,91 +107,216 @@ double fast_angle(double y, double x) {
 
 }  // namespace
 
-int PolarGrid::bin(double x, double y) const {
-  const double r = std::sqrt(x * x + y * y);
+int PolarGrid::bin(double dx, double dy) const {
+  const double r = std::sqrt(dx * dx + dy * dy);
   if (!(r <= max_range_)) return -1;
   const int ring = std::min(static_cast<int>(r / ring_size_), rings_ - 1);
   if (r > 0.0) {
     // The fast angle decides the sector unless it lies within its error bound of a boundary:
-    // the result is always the sector of the exact atan2 below.
-    const double q = fast_angle(y, x) / sector_size_;
+    // the result is always the sector of the benchmark's exact theta below.
+    const double q = fast_angle(dy, dx) / sector_size_;
     const double sector = std::floor(q);
     const double guard = kFastAngleError / sector_size_;
     if (q - sector > guard && sector + 1.0 - q > guard && sector < sectors_) {
       return ring * sectors_ + static_cast<int>(sector);
     }
   }
-  double theta = std::atan2(y, x);
-  if (theta < 0.0) theta += kTwoPi;
+  const double theta = dy >= 0 ? std::atan2(dy, dx) : 2 * kBenchmarkPi + std::atan2(dy, dx);
   const int sector = std::min(static_cast<int>(theta / sector_size_), sectors_ - 1);
   return ring * sectors_ + sector;
 }
 
-std::vector<std::size_t> fit_ground(const std::vector<Eigen::Vector3f>& points, const Config& config) {
-  std::vector<std::size_t> order(points.size());
-  std::iota(order.begin(), order.end(), std::size_t{0});
-  std::sort(order.begin(), order.end(),
-            [&](std::size_t a, std::size_t b) { return points[a].z() < points[b].z(); });
-  // Points below min_h never take part (the benchmark drops them before seeding).
-  std::size_t first = 0;
-  while (first < order.size() && points[order[first]].z() < config.min_h) ++first;
+namespace {
 
-  // The lowest point representative: the mean height of the gf_num_lpr lowest points, after
-  // skipping num_lowest_pts (noise below the ground).
+// Stable LSD radix sort of (key, value) by the 32-bit key.
+void radix_sort_by_key(std::vector<std::uint64_t>& keyed) {
+  std::vector<std::uint64_t> buffer(keyed.size());
+  std::vector<std::size_t> count(1U << 16);
+  for (int shift = 32; shift < 64; shift += 16) {
+    std::fill(count.begin(), count.end(), 0);
+    for (std::uint64_t v : keyed) ++count[(v >> shift) & 0xFFFFU];
+    std::size_t sum = 0;
+    for (std::size_t& c : count) {
+      const std::size_t n = c;
+      c = sum;
+      sum += n;
+    }
+    for (std::uint64_t v : keyed) buffer[count[(v >> shift) & 0xFFFFU]++] = v;
+    keyed.swap(buffer);
+  }
+}
+
+}  // namespace
+
+std::vector<Eigen::Vector3f> pcl_voxel_grid(const std::vector<Eigen::Vector3f>& points, double size,
+                                            std::vector<std::int32_t>* leaf_of_point) {
+  const auto unchanged = [&]() {
+    if (leaf_of_point) {
+      leaf_of_point->resize(points.size());
+      for (std::size_t i = 0; i < points.size(); ++i) (*leaf_of_point)[i] = static_cast<std::int32_t>(i);
+    }
+    return points;
+  };
+  // The build's VoxelPointCloud() skips the filter for leaves this small.
+  if (size <= 0.001) return unchanged();
+  const auto leaf = static_cast<float>(size);
+  const float inverse = 1.0F / leaf;  // PCL: Array4f::Ones() / leaf_size_
+  Eigen::Array3f lo = Eigen::Array3f::Constant(std::numeric_limits<float>::max());
+  Eigen::Array3f hi = Eigen::Array3f::Constant(std::numeric_limits<float>::lowest());
+  std::size_t finite = 0;
+  for (const Eigen::Vector3f& p : points) {
+    if (!p.allFinite()) continue;
+    lo = lo.min(p.array());
+    hi = hi.max(p.array());
+    ++finite;
+  }
+  if (leaf_of_point) leaf_of_point->assign(points.size(), -1);
+  if (finite == 0) return {};
+  // PCL's overflow guard: the extent in leaves, in float, against the int32 range.
+  std::int64_t extent = 1;
+  for (int a = 0; a < 3; ++a) extent *= static_cast<std::int64_t>((hi[a] - lo[a]) * inverse) + 1;
+  if (extent > static_cast<std::int64_t>(std::numeric_limits<std::int32_t>::max())) return unchanged();
+
+  std::array<int, 3> min_b{};
+  std::array<int, 3> div_b{};
+  for (int a = 0; a < 3; ++a) {
+    min_b[a] = static_cast<int>(std::floor(lo[a] * inverse));
+    div_b[a] = static_cast<int>(std::floor(hi[a] * inverse)) - min_b[a] + 1;
+  }
+  const std::int64_t mul_y = div_b[0];
+  const std::int64_t mul_z = static_cast<std::int64_t>(div_b[0]) * div_b[1];
+  std::vector<std::uint64_t> keyed;
+  keyed.reserve(finite);
+  for (std::size_t i = 0; i < points.size(); ++i) {
+    const Eigen::Vector3f& p = points[i];
+    if (!p.allFinite()) continue;
+    const auto ijk = [&](int a) {
+      return static_cast<int>(std::floor(p[a] * inverse) - static_cast<float>(min_b[a]));
+    };
+    // PCL computes the index in int and stores it as unsigned: wrap as it does.
+    const auto idx = static_cast<std::uint32_t>(ijk(0) + ijk(1) * mul_y + ijk(2) * mul_z);
+    keyed.push_back((static_cast<std::uint64_t>(idx) << 32) | i);
+  }
+  // PCL sorts with boost's unstable spreadsort; ties only reorder a leaf's float sum.
+  radix_sort_by_key(keyed);
+  std::vector<Eigen::Vector3f> out;
+  for (std::size_t b = 0, e = 0; b < keyed.size(); b = e) {
+    Eigen::Vector3f sum = Eigen::Vector3f::Zero();
+    const std::uint64_t key = keyed[b] >> 32;
+    for (e = b; e < keyed.size() && (keyed[e] >> 32) == key; ++e) {
+      const std::size_t i = keyed[e] & 0xFFFFFFFFU;
+      sum += points[i];
+      if (leaf_of_point) (*leaf_of_point)[i] = static_cast<std::int32_t>(out.size());
+    }
+    out.push_back(sum / static_cast<float>(e - b));
+  }
+  return out;
+}
+
+namespace {
+
+// The build's copy_PointCloud2World(): each coordinate plus a double offset, rounded to float.
+Eigen::Vector3f shifted(const Eigen::Vector3f& p, const Eigen::Vector3d& offset) {
+  return {static_cast<float>(p.x() + offset.x()), static_cast<float>(p.y() + offset.y()),
+          static_cast<float>(p.z() + offset.z())};
+}
+
+// pcl::computeMeanAndCovarianceMatrix (PCL 1.13, float): sums shifted by the first point.
+// Returns false for an empty cloud, where PCL leaves both outputs unwritten.
+bool mean_and_covariance(const std::vector<Eigen::Vector3f>& cloud, Eigen::Matrix3f& cov, Eigen::Vector3f& mean) {
+  if (cloud.empty()) return false;
+  const Eigen::Vector3f k = cloud.front();
+  float accu[9] = {0, 0, 0, 0, 0, 0, 0, 0, 0};
+  for (const Eigen::Vector3f& p : cloud) {
+    const float x = p.x() - k.x();
+    const float y = p.y() - k.y();
+    const float z = p.z() - k.z();
+    accu[0] += x * x;
+    accu[1] += x * y;
+    accu[2] += x * z;
+    accu[3] += y * y;
+    accu[4] += y * z;
+    accu[5] += z * z;
+    accu[6] += x;
+    accu[7] += y;
+    accu[8] += z;
+  }
+  const auto n = static_cast<float>(cloud.size());
+  for (float& a : accu) a /= n;
+  mean = {accu[6] + k.x(), accu[7] + k.y(), accu[8] + k.z()};
+  cov(0, 0) = accu[0] - accu[6] * accu[6];
+  cov(0, 1) = accu[1] - accu[6] * accu[7];
+  cov(0, 2) = accu[2] - accu[6] * accu[8];
+  cov(1, 1) = accu[3] - accu[7] * accu[7];
+  cov(1, 2) = accu[4] - accu[7] * accu[8];
+  cov(2, 2) = accu[5] - accu[8] * accu[8];
+  cov(1, 0) = cov(0, 1);
+  cov(2, 0) = cov(0, 2);
+  cov(2, 1) = cov(1, 2);
+  return true;
+}
+
+}  // namespace
+
+std::vector<std::uint8_t> fit_ground(const std::vector<Eigen::Vector3f>& points, const Eigen::Vector3d& centre,
+                                     const Config& config) {
+  const double tf_z = config.sensor_height;
+  // The build moves the bin into the body frame in place (lidar2body x, y are 0 in every config).
+  const Eigen::Vector3d to_body(0.0 - centre.x(), 0.0 - centre.y(), tf_z - centre.z());
+  std::vector<Eigen::Vector3f> body(points.size());
+  for (std::size_t i = 0; i < points.size(); ++i) body[i] = shifted(points[i], to_body);
+  std::vector<Eigen::Vector3f> sorted = body;
+  std::sort(sorted.begin(), sorted.end(), [](const Eigen::Vector3f& a, const Eigen::Vector3f& b) { return a.z() < b.z(); });
+  std::size_t first = 0;
+  while (first < sorted.size() && sorted[first].z() < config.min_h) ++first;
+  // The seeds compare body z shifted once more (z - sensor z + tf_z) on both sides, as the build.
+  const auto again = [&](float z) { return static_cast<double>(z) - centre.z() + tf_z; };
   double sum = 0.0;
   int count = 0;
   for (std::size_t i = first + static_cast<std::size_t>(config.num_lowest_pts);
-       i < order.size() && count < config.gf_num_lpr; ++i, ++count) {
-    sum += points[order[i]].z();
+       i < sorted.size() && count < config.gf_num_lpr; ++i, ++count) {
+    sum += again(sorted[i].z());
   }
-  const double lpr = count > 0 ? sum / count : 0.0;
-
-  std::vector<std::size_t> ground;
-  for (std::size_t i = first; i < order.size(); ++i) {
-    if (points[order[i]].z() < lpr + config.gf_th_seeds_height) ground.push_back(order[i]);
+  const double lpr = count != 0 ? sum / count : 0.0;
+  std::vector<Eigen::Vector3f> ground;
+  for (std::size_t i = first; i < sorted.size(); ++i) {
+    if (again(sorted[i].z()) < lpr + config.gf_th_seeds_height) ground.push_back(sorted[i]);
   }
-  if (ground.empty()) return ground;
 
+  std::vector<std::uint8_t> is_ground(points.size(), 0);
   for (int iteration = 0; iteration < config.gf_iter; ++iteration) {
-    Eigen::Vector3d mean = Eigen::Vector3d::Zero();
-    for (std::size_t i : ground) mean += points[i].cast<double>();
-    mean /= static_cast<double>(ground.size());
-    Eigen::Vector3d normal = Eigen::Vector3d::UnitZ();
-    if (ground.size() >= 3) {
-      Eigen::Matrix3d covariance = Eigen::Matrix3d::Zero();
-      for (std::size_t i : ground) {
-        const Eigen::Vector3d q = points[i].cast<double>() - mean;
-        covariance += q * q.transpose();
-      }
-      const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> solver(covariance);
-      normal = solver.eigenvectors().col(0);  // the smallest eigenvalue's vector
-      // The sign of an eigenvector is arbitrary; "below the plane" means below along +z.
-      if (normal.z() < 0.0) normal = -normal;
+    Eigen::Matrix3f cov;
+    Eigen::Vector3f mean;
+    // No seeds: PCL leaves the plane undefined; taken here as no ground at all.
+    if (!mean_and_covariance(ground, cov, mean)) {
+      std::fill(is_ground.begin(), is_ground.end(), 0);
+      break;
     }
-    const double d = -normal.dot(mean);
+    const Eigen::JacobiSVD<Eigen::MatrixXf> svd(Eigen::MatrixXf(cov), Eigen::ComputeFullU);
+    const Eigen::Vector3f normal = svd.matrixU().col(2);
+    const float d_float = -((normal.x() * mean.x() + normal.y() * mean.y()) + normal.z() * mean.z());
+    const double threshold = config.gf_dist_thr - static_cast<double>(d_float);
     ground.clear();
-    for (std::size_t i = 0; i < points.size(); ++i) {
-      if (normal.dot(points[i].cast<double>()) + d < config.gf_dist_thr) ground.push_back(i);
+    for (std::size_t i = 0; i < body.size(); ++i) {
+      const Eigen::Vector3f& p = body[i];
+      const float distance = (p.x() * normal.x() + p.y() * normal.y()) + p.z() * normal.z();
+      is_ground[i] = static_cast<double>(distance) < threshold;
+      if (is_ground[i]) ground.push_back(p);
     }
-    if (ground.empty()) break;
   }
-  return ground;
+  return is_ground;
 }
 
-BinDecision decide_bin(std::size_t query_count, float query_span, std::size_t map_count, float map_span,
+BinDecision decide_bin(std::size_t query_count, double query_span, std::size_t map_count, double map_span,
                        const Config& config) {
   if (map_count == 0) return BinDecision::keep;
   if (query_count < static_cast<std::size_t>(config.minimum_num_pts)) return BinDecision::keep;
-  double ratio = 1.0;
-  if (query_span > 0.0F && map_span > 0.0F) {
-    ratio = std::min(map_span / query_span, query_span / map_span);
-  } else if (query_span > 0.0F || map_span > 0.0F) {
-    ratio = 0.0;
-  }
-  // Only "occupied in the map, free now" is removed; "appears now" (CURR_IS_HIGHER) keeps the map.
-  if (ratio < config.scan_ratio_threshold && map_span >= query_span &&
-      map_span > config.min_revert_span) {
-    return BinDecision::remove_keep_ground;
+  if (query_count == 0) return BinDecision::keep;  // an empty scan bin is not occupied
+  // As the build, with its divisions by zero: a flat scan bin under a tall map bin has ratio 0.
+  const double ratio = std::min(map_span / query_span, query_span / map_span);
+  // Only "occupied in the map, free now" replaces; "appears now" (CURR_IS_HIGHER) keeps the map.
+  if (ratio < config.scan_ratio_threshold && map_span >= query_span && map_span > config.min_revert_span) {
+    return BinDecision::replace;
   }
   return BinDecision::keep;
 }
@@ -189,272 +325,238 @@ namespace {
 
 struct BinStats {
   std::uint32_t count = 0;
-  float min_z = 0.0F;
-  float max_z = 0.0F;
+  double min_z = 1e13;  // the build's INF
+  double max_z = -1e13;
 
-  void add(float z) {
-    if (count == 0) {
-      min_z = max_z = z;
-    } else {
-      min_z = std::min(min_z, z);
-      max_z = std::max(max_z, z);
-    }
+  void add(double z) {
     ++count;
+    if (z >= max_z) max_z = z;
+    if (z <= min_z) min_z = z;
   }
-  void merge(const BinStats& other) {
-    if (other.count == 0) return;
-    if (count == 0) {
-      *this = other;
-      return;
-    }
-    min_z = std::min(min_z, other.min_z);
-    max_z = std::max(max_z, other.max_z);
-    count += other.count;
-  }
-  float span() const { return count == 0 ? 0.0F : max_z - min_z; }
+  double span() const { return max_z - min_z; }
 };
 
-// Re-voxelizes the working map: every live prior-map voxel stays (one centroid per cell
-// already); an inserted point only where its cell has no live prior-map voxel, and one per cell
-// (the first in map order). The survivors come out in key order.
-void revoxelize(std::vector<Eigen::Vector3f>& inserted, const std::vector<std::uint64_t>& voxel_keys,
-                const std::vector<std::uint8_t>& alive, double size) {
-  const double inverse = 1.0 / size;
-  std::vector<std::pair<std::uint64_t, std::uint32_t>> keyed;
-  keyed.reserve(inserted.size());
-  for (std::size_t i = 0; i < inserted.size(); ++i) {
-    const std::uint64_t key = offline::voxel_key(inserted[i], inverse);
-    const auto raw = std::lower_bound(voxel_keys.begin(), voxel_keys.end(), key);
-    if (raw != voxel_keys.end() && *raw == key && alive[static_cast<std::size_t>(raw - voxel_keys.begin())]) continue;
-    keyed.emplace_back(key, static_cast<std::uint32_t>(i));
-  }
-  std::sort(keyed.begin(), keyed.end());
-  std::vector<Eigen::Vector3f> out;
-  out.reserve(keyed.size());
-  for (std::size_t k = 0; k < keyed.size(); ++k) {
-    if (k == 0 || keyed[k].first != keyed[k - 1].first) out.push_back(inserted[keyed[k].second]);
-  }
-  inserted = std::move(out);
-}
-
-// The prior-map voxels grouped by coarse 2D world cells, so that a scan visits only the cells
-// within reach of its sensor: `order` holds the voxel ids sorted by cell (stably, so by id
-// within a cell), `cells` the sorted cell ids, `begin[k]` where cell k starts in `order`.
-class CoarseIndex {
- public:
-  static constexpr double kCellSize = 8.0;  // [m]
-
-  explicit CoarseIndex(const std::vector<Eigen::Vector3f>& points) {
-    std::vector<std::pair<std::uint64_t, std::uint32_t>> keyed(points.size());
-    for (std::size_t i = 0; i < points.size(); ++i) {
-      keyed[i] = {cell_id(cell(points[i].x()), cell(points[i].y())), static_cast<std::uint32_t>(i)};
-    }
-    std::sort(keyed.begin(), keyed.end());
-    order_.resize(keyed.size());
-    for (std::size_t k = 0; k < keyed.size(); ++k) {
-      order_[k] = keyed[k].second;
-      if (k == 0 || keyed[k].first != keyed[k - 1].first) {
-        cells_.push_back(keyed[k].first);
-        begin_.push_back(k);
-      }
-    }
-    begin_.push_back(keyed.size());
-  }
-
-  // Appends to `out` the voxel ids of every cell that holds points within horizontal distance
-  // `reach` of (x, y), in index order.
-  void gather(double x, double y, double reach, std::vector<std::uint32_t>& out) const {
-    out.clear();
-    const std::int64_t cx0 = cell(x - reach);
-    const std::int64_t cx1 = cell(x + reach);
-    for (std::int64_t cx = cx0; cx <= cx1; ++cx) {
-      const double left = static_cast<double>(cx) * kCellSize;
-      const double dx = std::max({0.0, left - x, x - (left + kCellSize)});
-      if (dx > reach) continue;
-      const double half = std::sqrt(reach * reach - dx * dx);
-      const auto first = std::lower_bound(cells_.begin(), cells_.end(), cell_id(cx, cell(y - half)));
-      const auto last = std::upper_bound(first, cells_.end(), cell_id(cx, cell(y + half)));
-      if (first == last) continue;
-      const std::size_t b = begin_[static_cast<std::size_t>(first - cells_.begin())];
-      const std::size_t e = begin_[static_cast<std::size_t>(last - cells_.begin())];
-      out.insert(out.end(), order_.begin() + static_cast<std::ptrdiff_t>(b),
-                 order_.begin() + static_cast<std::ptrdiff_t>(e));
-    }
-  }
-
- private:
-  static std::int64_t cell(double v) {
-    const double c = std::floor(v / kCellSize);
-    return static_cast<std::int64_t>(std::clamp(c, -1.0e9, 1.0e9));
-  }
-  static std::uint64_t cell_id(std::int64_t cx, std::int64_t cy) {
-    constexpr std::int64_t kOffset = std::int64_t{1} << 31;
-    return (static_cast<std::uint64_t>(cx + kOffset) << 32) | static_cast<std::uint64_t>(cy + kOffset);
-  }
-
-  std::vector<std::uint32_t> order_;
-  std::vector<std::uint64_t> cells_;
-  std::vector<std::size_t> begin_;
-};
+// Where a working-map point goes in one comparison.
+constexpr std::int32_t kOutskirts = -1;   // outside the horizontal radius
+constexpr std::int32_t kComplement = -2;  // inside it, outside the height band
 
 }  // namespace
 
-// The working map is the prior-map voxel centroids still alive plus the query points inserted
-// where ERASOR replaced a map bin by the scan (the original's r_pod_selected = bin_curr; they
-// are compared with later scans like the original's map, but they are not prior-map points and
-// never reach the output). Prior-map voxels are never moved, only marked dead, so a scan costs
-// the map points within its reach, not a copy of the whole map.
-Result run(const PointCloud& map, const Sequence& sequence, const Config& config) {
-  const offline::VoxelGrid grid = offline::voxelize(map.points, config.map_voxel_size);
-  const std::vector<Eigen::Vector3f>& voxels = grid.centroids;
-  const CoarseIndex coarse(voxels);
-  std::vector<std::uint8_t> alive(voxels.size(), 1);
-  std::vector<Eigen::Vector3f> inserted;
-  // Sorted: voxelize() numbers its voxels in key order, and a centroid lies in its own voxel.
-  std::vector<std::uint64_t> voxel_keys;
-  const bool voxelized = config.map_voxel_size > 0.0;
-  if (voxelized) {
-    voxel_keys.reserve(voxels.size());
-    for (const Eigen::Vector3f& c : voxels) voxel_keys.push_back(offline::voxel_key(c, 1.0 / config.map_voxel_size));
-  }
+// One comparison, as MapUpdater::run() + ERASOR of the build: the query is the scan voxelized,
+// both clouds are cut to the horizontal radius around the sensor (world axes, no rotation), binned
+// by body-frame height (z - sensor z + sensor_height), and the new working map is, in this order:
+// the points of every bin (sector-major, ring-minor; a replaced bin holds the scan's points),
+// the ground R-GPF reverts in replaced bins (round-tripped through the body frame), the points
+// outside the radius, and those inside it but outside the height band.
+Result run(const std::vector<Eigen::Vector3f>& prior, const Sequence& sequence, const Config& config) {
+  Result result;
+  const std::vector<Eigen::Vector3f> voxels = pcl_voxel_grid(prior, config.map_voxel_size, nullptr);
+  result.prior_voxels = voxels.size();
+  std::vector<MapPoint> map(voxels.size());
+  for (std::size_t i = 0; i < voxels.size(); ++i) map[i] = {voxels[i], static_cast<std::int32_t>(i)};
 
   const PolarGrid polar(config.max_range, config.num_rings, config.num_sectors);
   const auto bins = static_cast<std::size_t>(polar.size());
-  const auto min_h = static_cast<float>(config.min_h);
-  const auto max_h = static_cast<float>(config.max_h);
-  // A map point within max_range (horizontally, body frame) and the height band is at most this
-  // far from the sensor horizontally in the world frame, whatever the sensor's tilt.
-  const double z_reach = std::max(std::abs(config.min_h - config.sensor_height),
-                                  std::abs(config.max_h - config.sensor_height));
-  const double reach = std::sqrt(config.max_range * config.max_range + z_reach * z_reach) * 1.001 + 0.01;
-  const auto threads = static_cast<std::size_t>(thread_count());
+  const double max_dist_square = config.max_range * config.max_range;
+  const double tf_z = config.sensor_height;
+  // Bin number in output order: sector-major, ring-minor.
+  const auto ordered = [&](int b) {
+    return static_cast<std::int32_t>(polar.sector_of(b) * polar.rings() + polar.ring_of(b));
+  };
 
-  Result result;
-  int removal_steps = 0;
-  std::vector<std::uint32_t> near;           // prior-map voxels within reach of this scan
-  std::vector<std::int32_t> map_bin;         // per candidate (near, then inserted): its bin or -1
-  std::vector<Eigen::Vector3f> map_body;     // per candidate in a bin: body-frame point
-  std::vector<std::vector<BinStats>> thread_stats(threads, std::vector<BinStats>(bins));
+  std::vector<std::int32_t> where;
   for (std::size_t frame = 0; frame < sequence.scans.size(); ++frame) {
-    // As the benchmark: scans counted from 1, every removal_interval-th one is compared.
+    // The build counts scans from 1 and compares every removal_interval-th one.
     if ((frame + 1) % static_cast<std::size_t>(config.removal_interval) != 0) continue;
     const Timer timer;
     const Scan& scan = sequence.scans[frame];
-    // World -> body: the sensor frame moved down to the ground under the sensor.
-    Eigen::Isometry3f to_body = scan.sensor_pose().inverse().cast<float>();
-    to_body.translation().z() += static_cast<float>(config.sensor_height);
+    // PCL holds the VIEWPOINT in float.
+    const Eigen::Vector3d centre = scan.viewpoint.translation.cast<float>().cast<double>();
+    const auto locate = [&](const Eigen::Vector3f& p) -> std::int32_t {
+      const double dx = static_cast<double>(p.x()) - centre.x();
+      const double dy = static_cast<double>(p.y()) - centre.y();
+      if (!(dx * dx + dy * dy < max_dist_square)) return kOutskirts;
+      const double z = static_cast<double>(p.z()) - centre.z() + tf_z;
+      if (!(z < config.max_h && z > config.min_h)) return kComplement;
+      const int b = polar.bin(dx, dy);
+      return b < 0 ? kComplement : ordered(b);
+    };
+    const auto body_z = [&](const Eigen::Vector3f& p) { return static_cast<double>(p.z()) - centre.z() + tf_z; };
 
-    // The query: voxelized, binned by height span.
-    const offline::VoxelGrid query = offline::voxelize(scan.cloud.points, config.query_voxel_size);
+    const std::vector<Eigen::Vector3f> query = pcl_voxel_grid(scan.cloud.points, config.query_voxel_size);
     std::vector<BinStats> query_stats(bins);
-    std::vector<std::int32_t> query_bin(query.centroids.size(), -1);
-    for (std::size_t i = 0; i < query.centroids.size(); ++i) {
-      const Eigen::Vector3f p = to_body * query.centroids[i];
-      if (!(p.z() > min_h && p.z() < max_h)) continue;
-      const int b = polar.bin(p.x(), p.y());
-      if (b < 0) continue;
-      query_bin[i] = b;
-      query_stats[static_cast<std::size_t>(b)].add(p.z());
+    std::vector<std::int32_t> query_bin(query.size());
+    for (std::size_t i = 0; i < query.size(); ++i) {
+      query_bin[i] = locate(query[i]);
+      if (query_bin[i] >= 0) query_stats[static_cast<std::size_t>(query_bin[i])].add(body_z(query[i]));
     }
 
-    // The map's volume of interest, binned the same way (each thread its own bin statistics).
-    const Eigen::Vector3d origin = scan.sensor_pose().translation();
-    coarse.gather(origin.x(), origin.y(), reach, near);
-    const std::size_t n_near = near.size();
-    const std::size_t n = n_near + inserted.size();
-    map_bin.assign(n, -1);
-    map_body.resize(n);
-#pragma omp parallel
+    where.resize(map.size());
+    std::vector<BinStats> map_stats(bins);
+#pragma omp parallel for schedule(static)
+    for (std::ptrdiff_t k = 0; k < static_cast<std::ptrdiff_t>(map.size()); ++k) {
+      where[static_cast<std::size_t>(k)] = locate(map[static_cast<std::size_t>(k)].p);
+    }
+    for (std::size_t i = 0; i < map.size(); ++i) {
+      if (where[i] >= 0) map_stats[static_cast<std::size_t>(where[i])].add(body_z(map[i].p));
+    }
+
+    // Members of every bin in map order (a counting sort), and the decision per bin.
+    std::vector<std::size_t> begin(bins + 1, 0);
+    for (std::int32_t w : where) {
+      if (w >= 0) ++begin[static_cast<std::size_t>(w) + 1];
+    }
+    for (std::size_t b = 0; b < bins; ++b) begin[b + 1] += begin[b];
+    std::vector<std::uint32_t> members(begin[bins]);
     {
-      std::vector<BinStats>& stats = thread_stats[static_cast<std::size_t>(thread_id())];
-      std::fill(stats.begin(), stats.end(), BinStats{});
-#pragma omp for schedule(static)
-      for (std::ptrdiff_t k = 0; k < static_cast<std::ptrdiff_t>(n); ++k) {
-        const auto i = static_cast<std::size_t>(k);
-        const bool raw = i < n_near;
-        if (raw && !alive[near[i]]) continue;
-        const Eigen::Vector3f p = to_body * (raw ? voxels[near[i]] : inserted[i - n_near]);
-        if (!(p.z() > min_h && p.z() < max_h)) continue;
-        const int b = polar.bin(p.x(), p.y());
-        if (b < 0) continue;
-        map_bin[i] = b;
-        map_body[i] = p;
-        stats[static_cast<std::size_t>(b)].add(p.z());
+      std::vector<std::size_t> next(begin.begin(), begin.end() - 1);
+      for (std::size_t i = 0; i < map.size(); ++i) {
+        if (where[i] >= 0) members[next[static_cast<std::size_t>(where[i])]++] = static_cast<std::uint32_t>(i);
       }
     }
-    std::vector<BinStats> map_stats = thread_stats[0];
-    for (std::size_t t = 1; t < threads; ++t) {
-      for (std::size_t b = 0; b < bins; ++b) map_stats[b].merge(thread_stats[t][b]);
+    std::vector<std::uint8_t> replace(bins, 0);
+    std::vector<std::size_t> replaced;
+    for (std::size_t b = 0; b < bins; ++b) {
+      if (decide_bin(query_stats[b].count, query_stats[b].span(), map_stats[b].count, map_stats[b].span(),
+                     config) == BinDecision::replace) {
+        replace[b] = 1;
+        replaced.push_back(b);
+      }
+    }
+    // R-GPF per replaced bin, on both threads; results are put together in bin order.
+    std::vector<std::vector<MapPoint>> reverted(replaced.size());
+    const Eigen::Vector3d from_body(centre.x() - 0.0, centre.y() - 0.0, centre.z() - tf_z);
+    const Eigen::Vector3d to_body(0.0 - centre.x(), 0.0 - centre.y(), tf_z - centre.z());
+#pragma omp parallel for schedule(dynamic, 4)
+    for (std::ptrdiff_t m = 0; m < static_cast<std::ptrdiff_t>(replaced.size()); ++m) {
+      const std::size_t b = replaced[static_cast<std::size_t>(m)];
+      std::vector<Eigen::Vector3f> points;
+      for (std::size_t k = begin[b]; k < begin[b + 1]; ++k) points.push_back(map[members[k]].p);
+      const std::vector<std::uint8_t> ground = fit_ground(points, centre, config);
+      std::vector<MapPoint>& out = reverted[static_cast<std::size_t>(m)];
+      for (std::size_t k = 0; k < points.size(); ++k) {
+        if (ground[k]) out.push_back({shifted(shifted(points[k], to_body), from_body), map[members[begin[b] + k]].voxel});
+      }
     }
 
-    // The scan ratio test per bin; R-GPF keeps the ground of each rejected one.
-    std::vector<std::int32_t> slot(bins, -1);  // rejected bin -> its index in `members`
-    std::vector<std::vector<std::uint32_t>> members;
-    for (std::size_t b = 0; b < bins; ++b) {
-      if (decide_bin(query_stats[b].count, query_stats[b].span(), map_stats[b].count,
-                     map_stats[b].span(), config) == BinDecision::remove_keep_ground) {
-        slot[b] = static_cast<std::int32_t>(members.size());
-        members.emplace_back();
-        members.back().reserve(map_stats[b].count);
-      }
-    }
-    if (!members.empty()) {
-      for (std::size_t i = 0; i < n; ++i) {
-        if (map_bin[i] >= 0 && slot[static_cast<std::size_t>(map_bin[i])] >= 0) {
-          members[static_cast<std::size_t>(slot[static_cast<std::size_t>(map_bin[i])])].push_back(
+    // Scan points of the replaced bins, per bin in query order.
+    std::vector<std::vector<std::uint32_t>> scan_in(replaced.size());
+    if (!replaced.empty()) {
+      std::vector<std::int32_t> slot(bins, -1);
+      for (std::size_t m = 0; m < replaced.size(); ++m) slot[replaced[m]] = static_cast<std::int32_t>(m);
+      for (std::size_t i = 0; i < query.size(); ++i) {
+        if (query_bin[i] >= 0 && slot[static_cast<std::size_t>(query_bin[i])] >= 0) {
+          scan_in[static_cast<std::size_t>(slot[static_cast<std::size_t>(query_bin[i])])].push_back(
               static_cast<std::uint32_t>(i));
         }
       }
-      std::vector<std::uint8_t> drop(n, 0);
-#pragma omp parallel
-      {
-        std::vector<Eigen::Vector3f> bin_points;
-#pragma omp for schedule(dynamic, 4)
-        for (std::ptrdiff_t m = 0; m < static_cast<std::ptrdiff_t>(members.size()); ++m) {
-          const std::vector<std::uint32_t>& bin = members[static_cast<std::size_t>(m)];
-          bin_points.clear();
-          for (std::uint32_t i : bin) bin_points.push_back(map_body[i]);
-          for (std::uint32_t i : bin) drop[i] = 1;
-          for (std::size_t k : fit_ground(bin_points, config)) drop[bin[k]] = 0;
-        }
-      }
-      for (std::size_t i = 0; i < n_near; ++i) {
-        if (drop[i]) alive[near[i]] = 0;
-      }
-      std::vector<Eigen::Vector3f> next;
-      next.reserve(inserted.size());
-      for (std::size_t i = n_near; i < n; ++i) {
-        if (!drop[i]) next.push_back(inserted[i - n_near]);
-      }
-      // The bin now holds what the scan saw there.
-      for (std::size_t i = 0; i < query.centroids.size(); ++i) {
-        if (query_bin[i] >= 0 && slot[static_cast<std::size_t>(query_bin[i])] >= 0) {
-          next.push_back(query.centroids[i]);
-        }
-      }
-      inserted = std::move(next);
     }
-    ++removal_steps;
-    if (voxelized && removal_steps % config.voxelization_interval == 0) {
-      revoxelize(inserted, voxel_keys, alive, config.map_voxel_size);
+
+    std::vector<MapPoint> next;
+    next.reserve(map.size() + query.size());
+    for (std::size_t b = 0, m = 0; b < bins; ++b) {
+      if (replace[b]) {
+        for (std::uint32_t i : scan_in[m++]) next.push_back({query[i], -1});
+      } else {
+        for (std::size_t k = begin[b]; k < begin[b + 1]; ++k) next.push_back(map[members[k]]);
+      }
     }
+    for (const std::vector<MapPoint>& g : reverted) next.insert(next.end(), g.begin(), g.end());
+    for (std::size_t i = 0; i < map.size(); ++i) {
+      if (where[i] == kOutskirts) next.push_back(map[i]);
+    }
+    for (std::size_t i = 0; i < map.size(); ++i) {
+      if (where[i] == kComplement) next.push_back(map[i]);
+    }
+    map = std::move(next);
     result.timings.push_back({frame, timer.seconds()});
   }
-
-  result.removed.assign(map.size(), 0);
-  for (std::size_t i = 0; i < map.size(); ++i) {
-    const std::uint32_t v = grid.point_voxel[i];
-    if (v != offline::VoxelGrid::kNoVoxel && !alive[v]) result.removed[i] = 1;
-  }
+  result.map = std::move(map);
   return result;
 }
+
+namespace {
+
+struct CloudAdaptor {
+  const std::vector<Eigen::Vector3f>& points;
+  std::size_t kdtree_get_point_count() const { return points.size(); }
+  float kdtree_get_pt(std::size_t index, std::size_t dim) const { return points[index][dim]; }
+  template <class Box>
+  bool kdtree_get_bbox(Box& /*box*/) const {
+    return false;
+  }
+};
+
+using KdTree = nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<float, CloudAdaptor, float, std::uint32_t>,
+                                                   CloudAdaptor, 3, std::uint32_t>;
+
+#if NANOFLANN_VERSION >= 0x150
+using KnnSearchParams = nanoflann::SearchParameters;
+#else
+using KnnSearchParams = nanoflann::SearchParams;
+#endif
+
+// Per input point: dynamic when the cleaned map has no point within the benchmark's 0.05 m.
+std::vector<std::uint8_t> labels_by_distance(const std::vector<Eigen::Vector3f>& cleaned, const Sequence& sequence) {
+  std::vector<const Eigen::Vector3f*> inputs;
+  inputs.reserve(sequence.point_count());
+  for (const Scan& scan : sequence.scans) {
+    for (const Eigen::Vector3f& p : scan.cloud.points) inputs.push_back(&p);
+  }
+  std::vector<std::uint8_t> labels(inputs.size(), kDynamic);
+  if (cleaned.empty()) return labels;
+  const CloudAdaptor adaptor{cleaned};
+  KdTree tree(3, adaptor, nanoflann::KDTreeSingleIndexAdaptorParams(16));
+  tree.buildIndex();
+  const float radius = offline::kLabelTransferRadius;
+#pragma omp parallel for schedule(static, 4096)
+  for (std::ptrdiff_t k = 0; k < static_cast<std::ptrdiff_t>(inputs.size()); ++k) {
+    const Eigen::Vector3f& p = *inputs[static_cast<std::size_t>(k)];
+    if (!p.allFinite()) continue;  // never in a map: static, as the shared transfer has it
+    std::uint32_t index = 0;
+    float distance2 = 0.0F;
+    nanoflann::KNNResultSet<float, std::uint32_t> found(1);
+    found.init(&index, &distance2);
+    tree.findNeighbors(found, p.data(), KnnSearchParams());
+    labels[static_cast<std::size_t>(k)] = std::sqrt(distance2) > radius ? kDynamic : kStatic;
+  }
+  for (std::size_t k = 0; k < inputs.size(); ++k) {
+    if (!inputs[k]->allFinite()) labels[k] = kStatic;
+  }
+  return labels;
+}
+
+}  // namespace
 
 void run_method(const RunArgs& args, const Params& params) {
   const Config config = config_from(params);
   const Sequence sequence = read_sequence(args.sequence_dir);
-  const offline::PriorMap map = offline::load_prior_map(sequence);
-  const Result result = run(map.cloud, sequence, config);
-  offline::write_outputs(args, "erasor", map, sequence, result.removed, result.timings);
+  const offline::PriorMap prior = offline::load_prior_map(sequence);
+  const Result result = run(prior.cloud.points, sequence, config);
+  if (config.output == Output::prior_map_points) {
+    // A prior-map point stays when its voxel's centroid is still in the working map.
+    std::vector<std::int32_t> leaf;
+    pcl_voxel_grid(prior.cloud.points, config.map_voxel_size, &leaf);
+    std::vector<std::uint8_t> alive(result.prior_voxels, 0);
+    for (const MapPoint& m : result.map) {
+      if (m.voxel >= 0) alive[static_cast<std::size_t>(m.voxel)] = 1;
+    }
+    std::vector<std::uint8_t> removed(prior.cloud.size(), 1);
+    for (std::size_t i = 0; i < removed.size(); ++i) {
+      if (leaf[i] >= 0 && alive[static_cast<std::size_t>(leaf[i])]) removed[i] = 0;
+    }
+    offline::write_outputs(args, "erasor", prior, sequence, removed, result.timings);
+    return;
+  }
+  PointCloud cleaned;
+  cleaned.points.reserve(result.map.size());
+  for (const MapPoint& m : result.map) cleaned.points.push_back(m.p);
+  write_pcd(args.output(kCleanedMapFile), cleaned);
+  const std::vector<std::uint8_t> labels = labels_by_distance(cleaned.points, sequence);
+  write_labels(args.output(kLabelsFile), labels);
+  write_frame_timings(args.output(kTimingsFile), result.timings);
+  std::printf("erasor: %zu map points from %zu prior-map points (%zu voxels), %zu scans compared\n",
+              cleaned.size(), prior.cloud.size(), result.prior_voxels, result.timings.size());
 }
 
 }  // namespace dynbench::erasor

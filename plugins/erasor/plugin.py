@@ -5,7 +5,9 @@ from __future__ import annotations
 from dynbench import hookimpl
 from dynbench.harness.methods import MethodSpec, Parameter
 
-# Defaults: the DynamicMap benchmark's KITTI configuration. 18 tunable parameters (Table II).
+# Defaults: the published build (Kin-Zhang/ERASOR ae5f624) with its KITTI configuration
+# config/seq_00.yaml; num_lowest_pts, absent there, is the build's own default 5. 18 tunable
+# parameters (Table II).
 PARAMETERS = (
     Parameter("max_range", "float", 80.0, "radius [m] of the egocentric region compared per scan", range=(1.0, 500.0)),
     Parameter("num_rings", "int", 20, "rings of the polar grid", range=(1, 1000)),
@@ -19,15 +21,22 @@ PARAMETERS = (
     Parameter("gf_iter", "int", 3, "R-GPF: plane-fit iterations", range=(1, 100)),
     Parameter("gf_num_lpr", "int", 20, "R-GPF: points averaged into the lowest point representative", range=(1, 100000)),
     Parameter("gf_th_seeds_height", "float", 0.5, "R-GPF: seeds are lower than LPR + this [m]", range=(0.0, 10.0)),
-    Parameter("num_lowest_pts", "int", 0, "R-GPF: lowest points skipped before the LPR (noise below ground)", range=(0, 100000)),
+    Parameter("num_lowest_pts", "int", 5, "R-GPF: lowest points skipped before the LPR (the build's default; seq_00.yaml has none)", range=(0, 100000)),
     Parameter("query_voxel_size", "float", 0.1, "voxel size [m] of the scan before binning (0: none)", range=(0.0, 10.0)),
     Parameter("map_voxel_size", "float", 0.1, "voxel size [m] of the prior map (0: none)", range=(0.0, 10.0)),
-    Parameter("voxelization_interval", "int", 2, "the working map is re-voxelized every this many removal steps", range=(1, 100000)),
+    Parameter("voxelization_interval", "int", 2, "read by the published build and never used (no re-voxelization)", range=(1, 100000)),
     Parameter("removal_interval", "int", 4, "every this-th scan is compared with the map", range=(1, 100000)),
-    Parameter("sensor_height", "float", 1.73, "sensor height [m] above the ground: the body frame's origin", range=(-10.0, 10.0)),
+    Parameter("sensor_height", "float", 1.73, "lidar2body z [m]: body z = world z - sensor z + this", range=(-10.0, 10.0)),
+    Parameter(
+        "output", "str", "working_map",
+        "working_map: the published output, the voxelized working map (centroids, scan points of replaced bins, "
+        "reverted ground); prior_map_points: the prior-map points whose voxel survived, at full resolution",
+        choices=("working_map", "prior_map_points"), tunable=False,
+    ),
 )
 
-#: The benchmark's per-dataset configurations (KTH-RPL/DynamicMap_Benchmark's ERASOR configs).
+#: The benchmark's per-dataset configurations (Kin-Zhang/ERASOR ae5f624 config/*.yaml), and the
+#: deliberate corrections of the published build (docs/methods/erasor.md has their measured effect).
 PRESETS = {
     "kitti": {},
     "kitti_05": {
@@ -39,7 +48,11 @@ PRESETS = {
         "min_h": -0.5, "max_h": 3.1, "gf_dist_thr": 0.125, "gf_num_lpr": 10, "num_lowest_pts": 1,
         "voxelization_interval": 10, "removal_interval": 5, "sensor_height": 1.97,
     },
+    # config/seq_semindoor.yaml: every value equals seq_00.yaml's (the KITTI defaults).
     "semi_indoor": {},
+    # The published output is the voxelized working map, so every static point farther than
+    # 0.05 m from a centroid counts as removed; this keeps the prior map at full resolution.
+    "full_resolution_output": {"output": "prior_map_points"},
 }
 
 ERASOR = MethodSpec(
