@@ -8,7 +8,6 @@
 #include <string>
 
 #include <Eigen/SVD>
-#include <nanoflann.hpp>
 
 #include "dynbench/pcd_io.hpp"
 #include "dynbench/prior_map.hpp"
@@ -478,51 +477,93 @@ Result run(const std::vector<Eigen::Vector3f>& prior, const Sequence& sequence, 
 
 namespace {
 
-struct CloudAdaptor {
-  const std::vector<Eigen::Vector3f>& points;
-  std::size_t kdtree_get_point_count() const { return points.size(); }
-  float kdtree_get_pt(std::size_t index, std::size_t dim) const { return points[index][dim]; }
-  template <class Box>
-  bool kdtree_get_bbox(Box& /*box*/) const {
-    return false;
-  }
-};
-
-using KdTree = nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<float, CloudAdaptor, float, std::uint32_t>,
-                                                   CloudAdaptor, 3, std::uint32_t>;
-
-#if NANOFLANN_VERSION >= 0x150
-using KnnSearchParams = nanoflann::SearchParameters;
-#else
-using KnnSearchParams = nanoflann::SearchParams;
-#endif
-
-// Per input point: dynamic when the cleaned map has no point within the benchmark's 0.05 m.
+// Per input point: dynamic when the cleaned map has no point within the benchmark's 0.05 m
+// (float32 sqrt(d2) > 0.05, its rule). The map's points are bucketed in cells a little wider than
+// twice the radius, found through an open-addressing table: a point's neighbours lie in its own
+// cell or, per axis, the one adjacent cell on the side it is near (at most 8 cells).
 std::vector<std::uint8_t> labels_by_distance(const std::vector<Eigen::Vector3f>& cleaned, const Sequence& sequence) {
+  constexpr double kCell = 0.1002;
+  constexpr double kInverseCell = 1.0 / kCell;
+  constexpr std::int64_t kOffset = std::int64_t{1} << 20;
+  const auto cell_of = [](const Eigen::Vector3f& p, int a) {
+    return static_cast<std::int64_t>(std::floor(static_cast<double>(p[a]) * kInverseCell));
+  };
+  const auto pack = [](std::int64_t x, std::int64_t y, std::int64_t z) {
+    const auto field = [](std::int64_t v) { return static_cast<std::uint64_t>(v + kOffset) & 0x1FFFFFU; };
+    return (field(x) << 42) | (field(y) << 21) | field(z);
+  };
+  std::vector<std::pair<std::uint64_t, std::uint32_t>> keyed;
+  keyed.reserve(cleaned.size());
+  for (std::size_t i = 0; i < cleaned.size(); ++i) {
+    if (!cleaned[i].allFinite()) continue;
+    keyed.emplace_back(pack(cell_of(cleaned[i], 0), cell_of(cleaned[i], 1), cell_of(cleaned[i], 2)),
+                       static_cast<std::uint32_t>(i));
+  }
+  std::sort(keyed.begin(), keyed.end());
+  std::vector<Eigen::Vector3f> sorted(keyed.size());
+  for (std::size_t k = 0; k < keyed.size(); ++k) sorted[k] = cleaned[keyed[k].second];
+  // Table of cells: key -> [begin, end) in `sorted`.
+  std::size_t slots = 16;
+  while (slots < 2 * keyed.size()) slots *= 2;
+  constexpr std::uint64_t kEmpty = ~std::uint64_t{0};
+  std::vector<std::uint64_t> table_key(slots, kEmpty);
+  std::vector<std::uint32_t> table_begin(slots);
+  std::vector<std::uint32_t> table_end(slots);
+  const auto slot_of = [&](std::uint64_t key) {
+    return static_cast<std::size_t>((key * 0x9E3779B97F4A7C15ULL) >> 32) & (slots - 1);
+  };
+  for (std::size_t b = 0, e = 0; b < keyed.size(); b = e) {
+    for (e = b; e < keyed.size() && keyed[e].first == keyed[b].first; ++e) {
+    }
+    std::size_t s = slot_of(keyed[b].first);
+    while (table_key[s] != kEmpty) s = (s + 1) & (slots - 1);
+    table_key[s] = keyed[b].first;
+    table_begin[s] = static_cast<std::uint32_t>(b);
+    table_end[s] = static_cast<std::uint32_t>(e);
+  }
+  const float radius = offline::kLabelTransferRadius;
+  const auto near_any = [&](const Eigen::Vector3f& p, std::uint64_t key) {
+    std::size_t s = slot_of(key);
+    while (table_key[s] != kEmpty && table_key[s] != key) s = (s + 1) & (slots - 1);
+    if (table_key[s] == kEmpty) return false;
+    for (std::uint32_t k = table_begin[s]; k < table_end[s]; ++k) {
+      const Eigen::Vector3f d = sorted[k] - p;
+      if (!(std::sqrt(d.x() * d.x() + d.y() * d.y() + d.z() * d.z()) > radius)) return true;
+    }
+    return false;
+  };
+
   std::vector<const Eigen::Vector3f*> inputs;
   inputs.reserve(sequence.point_count());
   for (const Scan& scan : sequence.scans) {
     for (const Eigen::Vector3f& p : scan.cloud.points) inputs.push_back(&p);
   }
-  std::vector<std::uint8_t> labels(inputs.size(), kDynamic);
-  if (cleaned.empty()) return labels;
-  const CloudAdaptor adaptor{cleaned};
-  KdTree tree(3, adaptor, nanoflann::KDTreeSingleIndexAdaptorParams(16));
-  tree.buildIndex();
-  const float radius = offline::kLabelTransferRadius;
+  std::vector<std::uint8_t> labels(inputs.size(), kStatic);
 #pragma omp parallel for schedule(static, 4096)
   for (std::ptrdiff_t k = 0; k < static_cast<std::ptrdiff_t>(inputs.size()); ++k) {
     const Eigen::Vector3f& p = *inputs[static_cast<std::size_t>(k)];
     if (!p.allFinite()) continue;  // never in a map: static, as the shared transfer has it
-    std::uint32_t index = 0;
-    float distance2 = 0.0F;
-    nanoflann::KNNResultSet<float, std::uint32_t> found(1);
-    found.init(&index, &distance2);
-    tree.findNeighbors(found, p.data(), KnnSearchParams());
-    labels[static_cast<std::size_t>(k)] = std::sqrt(distance2) > radius ? kDynamic : kStatic;
-  }
-  for (std::size_t k = 0; k < inputs.size(); ++k) {
-    if (!inputs[k]->allFinite()) labels[k] = kStatic;
+    std::int64_t c[3];
+    std::int64_t side[3];
+    for (int a = 0; a < 3; ++a) {
+      const double scaled = static_cast<double>(p[a]) * kInverseCell;
+      c[a] = static_cast<std::int64_t>(std::floor(scaled));
+      // The margin covers rounding; near the middle of a cell no neighbour is in reach.
+      const double offset = (scaled - std::floor(scaled)) * kCell;
+      side[a] = offset < 0.0501 ? -1 : (offset > kCell - 0.0501 ? 1 : 0);
+    }
+    bool found = false;
+    for (int mask = 0; mask < 8 && !found; ++mask) {
+      std::int64_t q[3];
+      bool skip = false;
+      for (int a = 0; a < 3; ++a) {
+        const bool shifted_axis = ((mask >> a) & 1) != 0;
+        if (shifted_axis && side[a] == 0) skip = true;
+        q[a] = c[a] + (shifted_axis ? side[a] : 0);
+      }
+      if (!skip) found = near_any(p, pack(q[0], q[1], q[2]));
+    }
+    if (!found) labels[static_cast<std::size_t>(k)] = kDynamic;
   }
   return labels;
 }
