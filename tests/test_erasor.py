@@ -8,6 +8,7 @@ import pytest
 
 from dynbench.adapters.run import run_method
 from dynbench.datasets.io import write_sequence
+from dynbench.datasets.pcd import read_pcd
 from dynbench.datasets.sequence import Sequence
 from dynbench.datasets.simulator.generate import generate_sequence
 from dynbench.harness.evaluation import evaluate
@@ -33,12 +34,15 @@ def _box_surface(x0, x1, y0, y1, z0, z1, step=0.1):
     return np.concatenate(pts)
 
 
-def crafted_sequence(frames: int = 4, car_bottom: float = 0.7) -> tuple[Sequence, dict[str, np.ndarray]]:
+def crafted_sequence(frames: int = 4, car_bottom: float = 0.7, dense_patch: bool = False) -> tuple[Sequence, dict[str, np.ndarray]]:
     """A flat ground, a wall (static) and a car parked in front of the sensor in every frame
     but the last: ERASOR compares frame 4 (removal_interval 4) and must remove the car's earlier
     points and nothing else. The car body starts 0.7 m up, above R-GPF's seed band (LPR + 0.5 m);
-    see test_low_car_body_is_partly_taken_for_ground. Returns the sequence and per-point masks."""
+    see test_low_car_body_is_partly_taken_for_ground. `dense_patch` adds ground sampled every
+    2 cm around the sensor. Returns the sequence and per-point masks."""
     ground = _grid(-20, 20, -20, 20, 0.25)
+    if dense_patch:
+        ground = np.concatenate([ground, _grid(-3.01, 3, -3.01, 3, 0.02)])
     wall = _box_surface(15.0, 15.3, -5.0, 5.0, 0.0, 3.0)
     car = _box_surface(8.5, 11.5, -1.0, 1.0, car_bottom, 1.8)  # within ring 2 (8-12 m)
     dtype = np.dtype([("x", "<f4"), ("y", "<f4"), ("z", "<f4")])
@@ -75,7 +79,52 @@ def test_erasor_declares_the_benchmark_defaults(erasor):
     assert defaults["max_range"] == 80.0 and defaults["num_rings"] == 20 and defaults["num_sectors"] == 108
     assert defaults["min_h"] == -1.3 and defaults["max_h"] == 3.0 and defaults["scan_ratio_threshold"] == 0.2
     assert defaults["gf_num_lpr"] == 20 and defaults["removal_interval"] == 4 and defaults["sensor_height"] == 1.73
+    # seq_00.yaml has no num_lowest_pts: the build's default (5) applies.
+    assert defaults["num_lowest_pts"] == 5 and defaults["output"] == "working_map"
     assert erasor.offline and "kitti_05" in erasor.presets
+
+
+# Kin-Zhang/ERASOR ae5f624 config/*.yaml, key by key in our names (num_lowest_pts 5 where the
+# file has none; th_bin_max_h, rejection_ratio and version are read by nothing in the build).
+SEQ_00 = {
+    "max_range": 80.0, "num_rings": 20, "num_sectors": 108, "min_h": -1.3, "max_h": 3.0,
+    "scan_ratio_threshold": 0.2, "minimum_num_pts": 6, "gf_dist_thr": 0.15, "gf_iter": 3,
+    "gf_num_lpr": 20, "gf_th_seeds_height": 0.5, "num_lowest_pts": 5, "query_voxel_size": 0.1,
+    "map_voxel_size": 0.1, "voxelization_interval": 2, "removal_interval": 4, "sensor_height": 1.73,
+}
+SEQ_SEMINDOOR = dict(SEQ_00)
+AV2 = dict(
+    SEQ_00, min_h=-0.5, max_h=3.1, gf_dist_thr=0.125, gf_num_lpr=10, num_lowest_pts=1,
+    voxelization_interval=10, removal_interval=5, sensor_height=1.97,
+)
+
+
+@pytest.mark.parametrize("preset, config", [(None, SEQ_00), ("kitti", SEQ_00), ("semi_indoor", SEQ_SEMINDOOR), ("av2", AV2)])
+def test_presets_are_the_published_config_files(erasor, preset, config):
+    values = erasor.resolve_parameters(None, preset)
+    assert {k: values[k] for k in config} == config
+    assert values["min_revert_span"] == 0.5 and values["output"] == "working_map"
+
+
+def test_default_output_is_the_voxelized_working_map(erasor, tmp_path):
+    """The published build writes its working map: the 0.1 m voxel centroids of the prior map
+    (plus, where a bin was replaced, the scan's points and the reverted ground). A static cloud
+    denser than the voxels loses every point farther than 0.05 m from its centroid; the
+    full_resolution_output preset keeps the prior map's own points."""
+    seq, _ = crafted_sequence(dense_patch=True)
+    write_sequence(seq, tmp_path / "dense", encoding="pcd")
+    sizes, sa = {}, {}
+    for preset in (None, "full_resolution_output"):
+        out = tmp_path / f"out-{preset}"
+        run = run_method(erasor, tmp_path / "dense", out, preset=preset)
+        assert run.ok, run.log_tail
+        cleaned = read_pcd(out / "cleaned_map.pcd").xyz()
+        sizes[preset] = len(cleaned)
+        sa[preset] = evaluate(tmp_path / "dense", out / "cleaned_map.pcd")["pointwise"]["SA"]
+        labels = np.fromfile(out / "labels.bin", dtype=np.uint8)
+        assert labels.size == seq.num_points
+    assert sizes[None] < sizes["full_resolution_output"] < seq.num_points
+    assert sa[None] < 90.0 and sa["full_resolution_output"] == pytest.approx(100.0)
 
 
 def test_crafted_scene_removes_the_car_keeps_ground_and_wall(erasor, tmp_path):
@@ -95,14 +144,16 @@ def test_crafted_scene_removes_the_car_keeps_ground_and_wall(erasor, tmp_path):
 
 
 def test_car_taller_than_max_h_keeps_its_top(erasor, tmp_path):
-    """Points above max_h are never binned: with max_h = 1.2 m the car top (1.8 m) stays."""
+    """Points above max_h are never binned: with max_h = 1.2 m the car top (1.8 m) stays. The
+    row exactly at 1.2 m is left out: a voxel centroid is a float mean (PCL's), and six copies
+    of 1.2f average to just below 1.2, inside the band."""
     seq, masks = crafted_sequence()
     write_sequence(seq, tmp_path / "seq", encoding="pcd")
     run = run_method(erasor, tmp_path / "seq", tmp_path / "out", overrides={"max_h": 1.2})
     assert run.ok, run.log_tail
     labels = np.fromfile(tmp_path / "out" / "labels.bin", dtype=np.uint8).astype(bool)
     z = np.concatenate([f["z"] for f in seq.frames])
-    above = masks["car"] & (z >= 1.2)
+    above = masks["car"] & (z >= 1.25)
     below = masks["car"] & (z < 1.2)
     assert above.any() and not labels[above].any()
     assert labels[below].all()
