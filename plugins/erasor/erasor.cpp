@@ -350,8 +350,8 @@ constexpr std::int32_t kComplement = -2;  // inside it, outside the height band
 // outside the radius, and those inside it but outside the height band.
 Result run(const std::vector<Eigen::Vector3f>& prior, const Sequence& sequence, const Config& config) {
   Result result;
-  const std::vector<Eigen::Vector3f> voxels = pcl_voxel_grid(prior, config.map_voxel_size, nullptr);
-  result.prior_voxels = voxels.size();
+  result.voxels = pcl_voxel_grid(prior, config.map_voxel_size, &result.prior_leaf);
+  const std::vector<Eigen::Vector3f>& voxels = result.voxels;
   std::vector<MapPoint> map(voxels.size());
   for (std::size_t i = 0; i < voxels.size(); ++i) map[i] = {voxels[i], static_cast<std::int32_t>(i)};
 
@@ -481,7 +481,11 @@ namespace {
 // (float32 sqrt(d2) > 0.05, its rule). The map's points are bucketed in cells a little wider than
 // twice the radius, found through an open-addressing table: a point's neighbours lie in its own
 // cell or, per axis, the one adjacent cell on the side it is near (at most 8 cells).
-std::vector<std::uint8_t> labels_by_distance(const std::vector<Eigen::Vector3f>& cleaned, const Sequence& sequence) {
+// `near_own` (empty, or one per input point) holds a cleaned-map point already known to be the
+// input point's candidate (its voxel's centroid, when that is still in the map): when it is
+// within the radius no search is needed.
+std::vector<std::uint8_t> labels_by_distance(const std::vector<Eigen::Vector3f>& cleaned, const Sequence& sequence,
+                                             const std::vector<const Eigen::Vector3f*>& near_own) {
   constexpr double kCell = 0.1002;
   constexpr double kInverseCell = 1.0 / kCell;
   constexpr std::int64_t kOffset = std::int64_t{1} << 20;
@@ -506,9 +510,12 @@ std::vector<std::uint8_t> labels_by_distance(const std::vector<Eigen::Vector3f>&
   std::size_t slots = 16;
   while (slots < 2 * keyed.size()) slots *= 2;
   constexpr std::uint64_t kEmpty = ~std::uint64_t{0};
-  std::vector<std::uint64_t> table_key(slots, kEmpty);
-  std::vector<std::uint32_t> table_begin(slots);
-  std::vector<std::uint32_t> table_end(slots);
+  struct Slot {
+    std::uint64_t key = kEmpty;
+    std::uint32_t begin = 0;
+    std::uint32_t end = 0;
+  };
+  std::vector<Slot> table(slots);
   const auto slot_of = [&](std::uint64_t key) {
     return static_cast<std::size_t>((key * 0x9E3779B97F4A7C15ULL) >> 32) & (slots - 1);
   };
@@ -516,19 +523,20 @@ std::vector<std::uint8_t> labels_by_distance(const std::vector<Eigen::Vector3f>&
     for (e = b; e < keyed.size() && keyed[e].first == keyed[b].first; ++e) {
     }
     std::size_t s = slot_of(keyed[b].first);
-    while (table_key[s] != kEmpty) s = (s + 1) & (slots - 1);
-    table_key[s] = keyed[b].first;
-    table_begin[s] = static_cast<std::uint32_t>(b);
-    table_end[s] = static_cast<std::uint32_t>(e);
+    while (table[s].key != kEmpty) s = (s + 1) & (slots - 1);
+    table[s] = {keyed[b].first, static_cast<std::uint32_t>(b), static_cast<std::uint32_t>(e)};
   }
   const float radius = offline::kLabelTransferRadius;
+  const auto within = [&](const Eigen::Vector3f& a, const Eigen::Vector3f& b) {
+    const Eigen::Vector3f d = a - b;
+    return !(std::sqrt(d.x() * d.x() + d.y() * d.y() + d.z() * d.z()) > radius);
+  };
   const auto near_any = [&](const Eigen::Vector3f& p, std::uint64_t key) {
     std::size_t s = slot_of(key);
-    while (table_key[s] != kEmpty && table_key[s] != key) s = (s + 1) & (slots - 1);
-    if (table_key[s] == kEmpty) return false;
-    for (std::uint32_t k = table_begin[s]; k < table_end[s]; ++k) {
-      const Eigen::Vector3f d = sorted[k] - p;
-      if (!(std::sqrt(d.x() * d.x() + d.y() * d.y() + d.z() * d.z()) > radius)) return true;
+    while (table[s].key != kEmpty && table[s].key != key) s = (s + 1) & (slots - 1);
+    if (table[s].key == kEmpty) return false;
+    for (std::uint32_t k = table[s].begin; k < table[s].end; ++k) {
+      if (within(sorted[k], p)) return true;
     }
     return false;
   };
@@ -543,6 +551,7 @@ std::vector<std::uint8_t> labels_by_distance(const std::vector<Eigen::Vector3f>&
   for (std::ptrdiff_t k = 0; k < static_cast<std::ptrdiff_t>(inputs.size()); ++k) {
     const Eigen::Vector3f& p = *inputs[static_cast<std::size_t>(k)];
     if (!p.allFinite()) continue;  // never in a map: static, as the shared transfer has it
+    if (!near_own.empty() && near_own[static_cast<std::size_t>(k)] && within(*near_own[static_cast<std::size_t>(k)], p)) continue;
     std::int64_t c[3];
     std::int64_t side[3];
     for (int a = 0; a < 3; ++a) {
@@ -577,9 +586,8 @@ void run_method(const RunArgs& args, const Params& params) {
   const Result result = run(prior.cloud.points, sequence, config);
   if (config.output == Output::prior_map_points) {
     // A prior-map point stays when its voxel's centroid is still in the working map.
-    std::vector<std::int32_t> leaf;
-    pcl_voxel_grid(prior.cloud.points, config.map_voxel_size, &leaf);
-    std::vector<std::uint8_t> alive(result.prior_voxels, 0);
+    const std::vector<std::int32_t>& leaf = result.prior_leaf;
+    std::vector<std::uint8_t> alive(result.voxels.size(), 0);
     for (const MapPoint& m : result.map) {
       if (m.voxel >= 0) alive[static_cast<std::size_t>(m.voxel)] = 1;
     }
@@ -594,11 +602,27 @@ void run_method(const RunArgs& args, const Params& params) {
   cleaned.points.reserve(result.map.size());
   for (const MapPoint& m : result.map) cleaned.points.push_back(m.p);
   write_pcd(args.output(kCleanedMapFile), cleaned);
-  const std::vector<std::uint8_t> labels = labels_by_distance(cleaned.points, sequence);
+  // When input point i is prior-map point i, the centroid of its voxel, if still in the map
+  // unmoved, is a neighbour found without a search (most static points).
+  std::vector<const Eigen::Vector3f*> near_own;
+  if (prior.is_concatenation) {
+    std::vector<std::uint8_t> unmoved(result.voxels.size(), 0);
+    for (const MapPoint& m : result.map) {
+      if (m.voxel >= 0 && m.p == result.voxels[static_cast<std::size_t>(m.voxel)]) {
+        unmoved[static_cast<std::size_t>(m.voxel)] = 1;
+      }
+    }
+    near_own.assign(prior.cloud.size(), nullptr);
+    for (std::size_t i = 0; i < near_own.size(); ++i) {
+      const std::int32_t v = result.prior_leaf[i];
+      if (v >= 0 && unmoved[static_cast<std::size_t>(v)]) near_own[i] = &result.voxels[static_cast<std::size_t>(v)];
+    }
+  }
+  const std::vector<std::uint8_t> labels = labels_by_distance(cleaned.points, sequence, near_own);
   write_labels(args.output(kLabelsFile), labels);
   write_frame_timings(args.output(kTimingsFile), result.timings);
   std::printf("erasor: %zu map points from %zu prior-map points (%zu voxels), %zu scans compared\n",
-              cleaned.size(), prior.cloud.size(), result.prior_voxels, result.timings.size());
+              cleaned.size(), prior.cloud.size(), result.voxels.size(), result.timings.size());
 }
 
 }  // namespace dynbench::erasor

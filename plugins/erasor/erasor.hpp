@@ -105,9 +105,10 @@ struct MapPoint {
 };
 
 struct Result {
-  std::vector<MapPoint> map;          // the working map after the last compared scan
-  std::vector<FrameTiming> timings;   // per compared scan
-  std::size_t prior_voxels = 0;       // number of prior-map voxels
+  std::vector<MapPoint> map;             // the working map after the last compared scan
+  std::vector<FrameTiming> timings;      // per compared scan
+  std::vector<Eigen::Vector3f> voxels;   // the prior map voxelized (the initial working map)
+  std::vector<std::int32_t> prior_leaf;  // per prior-map point: its voxel (pcl_voxel_grid)
 };
 
 // Cleans `prior` (world frame) with the scans of `sequence`.
