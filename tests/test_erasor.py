@@ -34,7 +34,9 @@ def _box_surface(x0, x1, y0, y1, z0, z1, step=0.1):
     return np.concatenate(pts)
 
 
-def crafted_sequence(frames: int = 4, car_bottom: float = 0.7, dense_patch: bool = False) -> tuple[Sequence, dict[str, np.ndarray]]:
+def crafted_sequence(
+    frames: int = 4, car_bottom: float = 0.7, dense_patch: bool = False
+) -> tuple[Sequence, dict[str, np.ndarray]]:
     """A flat ground, a wall (static) and a car parked in front of the sensor in every frame
     but the last: ERASOR compares frame 4 (removal_interval 4) and must remove the car's earlier
     points and nothing else. The car body starts 0.7 m up, above R-GPF's seed band (LPR + 0.5 m);
@@ -99,7 +101,9 @@ AV2 = dict(
 )
 
 
-@pytest.mark.parametrize("preset, config", [(None, SEQ_00), ("kitti", SEQ_00), ("semi_indoor", SEQ_SEMINDOOR), ("av2", AV2)])
+@pytest.mark.parametrize(
+    "preset, config", [(None, SEQ_00), ("kitti", SEQ_00), ("semi_indoor", SEQ_SEMINDOOR), ("av2", AV2)]
+)
 def test_presets_are_the_published_config_files(erasor, preset, config):
     values = erasor.resolve_parameters(None, preset)
     assert {k: values[k] for k in config} == config

@@ -266,7 +266,9 @@ std::vector<std::uint8_t> fit_ground(const std::vector<Eigen::Vector3f>& points,
   std::vector<Eigen::Vector3f> body(points.size());
   for (std::size_t i = 0; i < points.size(); ++i) body[i] = shifted(points[i], to_body);
   std::vector<Eigen::Vector3f> sorted = body;
-  std::sort(sorted.begin(), sorted.end(), [](const Eigen::Vector3f& a, const Eigen::Vector3f& b) { return a.z() < b.z(); });
+  // std::sort as the build (unstable, but the same input order gives the same permutation).
+  std::sort(sorted.begin(), sorted.end(),
+            [](const Eigen::Vector3f& a, const Eigen::Vector3f& b) { return a.z() < b.z(); });
   std::size_t first = 0;
   while (first < sorted.size() && sorted[first].z() < config.min_h) ++first;
   // The seeds compare body z shifted once more (z - sensor z + tf_z) on both sides, as the build.
@@ -435,7 +437,9 @@ Result run(const std::vector<Eigen::Vector3f>& prior, const Sequence& sequence, 
       const std::vector<std::uint8_t> ground = fit_ground(points, centre, config);
       std::vector<MapPoint>& out = reverted[static_cast<std::size_t>(m)];
       for (std::size_t k = 0; k < points.size(); ++k) {
-        if (ground[k]) out.push_back({shifted(shifted(points[k], to_body), from_body), map[members[begin[b] + k]].voxel});
+        if (!ground[k]) continue;
+        // Back to the world frame through float again, as the build's copy_PointCloud2World.
+        out.push_back({shifted(shifted(points[k], to_body), from_body), map[members[begin[b] + k]].voxel});
       }
     }
 
@@ -551,7 +555,8 @@ std::vector<std::uint8_t> labels_by_distance(const std::vector<Eigen::Vector3f>&
   for (std::ptrdiff_t k = 0; k < static_cast<std::ptrdiff_t>(inputs.size()); ++k) {
     const Eigen::Vector3f& p = *inputs[static_cast<std::size_t>(k)];
     if (!p.allFinite()) continue;  // never in a map: static, as the shared transfer has it
-    if (!near_own.empty() && near_own[static_cast<std::size_t>(k)] && within(*near_own[static_cast<std::size_t>(k)], p)) continue;
+    const Eigen::Vector3f* own = near_own.empty() ? nullptr : near_own[static_cast<std::size_t>(k)];
+    if (own && within(*own, p)) continue;
     std::int64_t c[3];
     std::int64_t side[3];
     for (int a = 0; a < 3; ++a) {
