@@ -219,3 +219,55 @@ TEST(Rgpf, TooFewPointsForTheLprSeedBelowHalfAMetre) {
 TEST(Rgpf, EmptyBinHasNoGround) {
   EXPECT_TRUE(dynbench::erasor::fit_ground({}, origin_centre(), Config{}).empty());
 }
+
+namespace {
+
+dynbench::Scan scan_at(std::vector<Eigen::Vector3f> points) {
+  dynbench::Scan scan;
+  scan.cloud.points = std::move(points);
+  scan.viewpoint.translation = {0.0, 0.0, Config{}.sensor_height};
+  return scan;
+}
+
+}  // namespace
+
+TEST(Run, TheWorkingMapIsAssembledAsTheBuildDoes) {
+  // In one bin at 10-11.5 m (ring 2, sector 0): 45 map ground points at z 0 and a column from
+  // 0.65 to 1.65 m (a parked car the last scan no longer sees; above the seeds, LPR + 0.5 m);
+  // one point 100 m away (outskirts), one above max_h (complement). One point per voxel.
+  std::vector<Eigen::Vector3f> ground;
+  for (int i = 0; i < 45; ++i) {
+    ground.emplace_back(10.05F + 0.1F * static_cast<float>(i % 15), 0.05F + 0.2F * static_cast<float>(i / 15), 0.0F);
+  }
+  std::vector<Eigen::Vector3f> car;
+  for (int i = 0; i < 6; ++i) car.emplace_back(10.45F, 0.25F, 0.65F + 0.2F * static_cast<float>(i));
+  const Eigen::Vector3f outskirts(100.05F, 0.05F, 0.05F);
+  const Eigen::Vector3f complement(10.45F, 0.45F, 3.55F);
+  std::vector<Eigen::Vector3f> prior = ground;
+  prior.insert(prior.end(), car.begin(), car.end());
+  prior.push_back(outskirts);
+  prior.push_back(complement);
+  // The compared (4th) scan sees flat ground there, one point of it new to the map.
+  std::vector<Eigen::Vector3f> seen(ground.begin(), ground.begin() + 7);
+  seen.emplace_back(10.65F, 0.55F, 0.0F);
+  dynbench::Sequence sequence;
+  for (int i = 0; i < 3; ++i) sequence.scans.push_back(scan_at(prior));
+  sequence.scans.push_back(scan_at(seen));
+
+  const dynbench::erasor::Result result = dynbench::erasor::run(prior, sequence, Config{});
+  ASSERT_EQ(result.timings.size(), 1U);
+  EXPECT_EQ(result.timings[0].frame, 3U);
+  // First the bin, now the scan's 8 points; then the map's ground, reverted (the car is gone);
+  // then the outskirts and the complement.
+  ASSERT_EQ(result.map.size(), 8U + 45U + 2U);
+  for (std::size_t i = 0; i < 8; ++i) {
+    EXPECT_EQ(result.map[i].voxel, -1);
+    EXPECT_EQ(result.map[i].p, seen[i]);
+  }
+  for (std::size_t i = 8; i < 53; ++i) {
+    EXPECT_GE(result.map[i].voxel, 0);
+    EXPECT_TRUE(result.map[i].p.isApprox(ground[i - 8], 1e-6F)) << i;  // through float and back
+  }
+  EXPECT_EQ(result.map[53].p, outskirts);
+  EXPECT_EQ(result.map[54].p, complement);
+}
