@@ -11,8 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from dynbench.datasets import transforms
-from dynbench.datasets.simulator import meshes
+from dynbench.datasets.simulator import detmath, meshes
 from dynbench.datasets.simulator.meshes import Mesh
 from dynbench.datasets.simulator.trajectories import Height, Path
 
@@ -107,7 +106,7 @@ class Actor:
     def world_from_body(self, t: float, height: Height) -> np.ndarray:
         x, y, yaw = self.path.planar_pose(t)
         z = float(height(np.array([x]), np.array([y]))[0])
-        return transforms.matrix(transforms.rotation_zyx(yaw), (x, y, z))
+        return detmath.matrix(detmath.rotation_zyx(yaw), (x, y, z))
 
     def mesh_at(self, t: float, height: Height) -> Mesh:
         return self.body.transformed(self.world_from_body(t, height))

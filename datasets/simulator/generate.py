@@ -9,8 +9,7 @@ from typing import Callable
 import numpy as np
 
 from dynbench.datasets.sequence import Sequence
-from dynbench.datasets import transforms
-from dynbench.datasets.simulator import pose_noise
+from dynbench.datasets.simulator import detmath, pose_noise
 from dynbench.datasets.simulator.presets import DURATION_S, Preset, get_preset
 from dynbench.datasets.simulator.raycast import SceneCaster
 from dynbench.datasets.simulator.returns import measure
@@ -91,20 +90,20 @@ def simulate(
         vehicle = scene.ego_pose(float(t))
         # Only actors that can be in range are cast (the BVH build is per sweep).
         near = [i for i, a in enumerate(scene.actors)
-                if np.hypot(*(np.array(a.path.planar_pose(float(t))[:2]) - vehicle[:2, 3])) < max_range + 15.0]
+                if detmath.hypot(*(np.array(a.path.planar_pose(float(t))[:2]) - vehicle[:2, 3])) < max_range + 15.0]
         meshes_now = [scene.actors[i].mesh_at(float(t), scene.ground_height) for i in near]
         moving = np.array([a.path.is_moving(float(t)) for a in scene.actors], dtype=bool)
         for s, mount in enumerate(p.rig):
             rng = _rng(seed, p.name, 2, k, s)
-            world_from_sensor = vehicle @ mount.vehicle_from_sensor
+            world_from_sensor = detmath.matmul(vehicle, mount.vehicle_from_sensor)
             dirs_s, beam = mount.model.directions(sampling.azimuth_thinning, float(rng.random()))
-            dirs_w = dirs_s @ world_from_sensor[:3, :3].T
+            dirs_w = detmath.matmul(dirs_s, world_from_sensor[:3, :3].T)
             hits = caster.cast(world_from_sensor[:3, 3], dirs_w, meshes_now)
             ret = measure(hits, dirs_w, mount.model, rng, p.underground_share)
             keep = ret.keep
             local = dirs_s[keep] * ret.range[keep, None]  # the sensor's own measurement
-            estimated = errors[k] @ world_from_sensor  # the pose a SLAM package would report
-            world = transforms.apply(estimated, local)
+            estimated = detmath.matmul(errors[k], world_from_sensor)  # the pose a SLAM package would report
+            world = detmath.apply(estimated, local)
             frame = np.empty(len(local), POINT_DTYPE)
             frame["x"], frame["y"], frame["z"] = world[:, 0], world[:, 1], world[:, 2]
             frame["intensity"] = ret.intensity[keep]
@@ -112,7 +111,7 @@ def simulate(
             actor_index = np.array(near + [-1], dtype=np.int64)[np.where(hit_actor >= 0, hit_actor, len(near))]
             ids = np.array([a.actor_id for a in scene.actors] + [-1], dtype=np.int32)
             out_frames.append(frame)
-            poses.append(transforms.pose_vector(estimated))
+            poses.append(detmath.pose_vector(estimated))
             stems.append(f"{len(stems):06d}")
             stamps.append(EPOCH_S + float(t))
             sensor_names.append(mount.name)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from dynbench.datasets.simulator import meshes, street
+from dynbench.datasets.simulator import detmath, meshes, street
 from dynbench.datasets.simulator.actors import BUS, CAR, CYCLIST, PEDESTRIAN, TRUCK, make_actor
 from dynbench.datasets.simulator.layout_streets import gentle_ground
 from dynbench.datasets.simulator.scene import Scene
@@ -21,7 +21,7 @@ def sloped_ground(rng: np.random.Generator) -> Scene:
         y = np.asarray(y, dtype=np.float64)
         ramp = np.clip((x - 30.0) / 60.0, 0.0, 1.0)
         ramp = ramp * ramp * (3 - 2 * ramp)  # smooth start and end of the slope
-        return rise * ramp + 0.02 * np.abs(y) + 0.05 * np.sin(y / 9.0)
+        return rise * ramp + 0.02 * np.abs(y) + 0.05 * detmath.sin(y / 9.0)
 
     parts = [street.ground((-60, 330), (-90, 90), h, 4.0, 6.0, cell=2.0)]
     for side in (-1, 1):

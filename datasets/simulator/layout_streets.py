@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from dynbench.datasets.simulator import meshes, street
+from dynbench.datasets.simulator import detmath, meshes, street
 from dynbench.datasets.simulator.actors import BUS, CAR, CYCLIST, PEDESTRIAN, TRUCK, VAN, make_actor
 from dynbench.datasets.simulator.scene import Scene
 from dynbench.datasets.simulator.trajectories import Path, straight
@@ -16,7 +16,7 @@ from dynbench.datasets.simulator.trajectories import Path, straight
 
 def gentle_ground(x, y):
     """Road level with the small undulations of a real street (a few cm)."""
-    return 0.04 * np.sin(np.asarray(x) / 23.0) + 0.03 * np.cos(np.asarray(y) / 17.0 + np.asarray(x) / 41.0)
+    return 0.04 * detmath.sin(np.asarray(x, dtype=np.float64) / 23.0) + 0.03 * detmath.cos(np.asarray(y, dtype=np.float64) / 17.0 + np.asarray(x, dtype=np.float64) / 41.0)
 
 
 class _Ids:
@@ -63,7 +63,7 @@ def kitti_urban(rng: np.random.Generator) -> Scene:
 def kitti_highway(rng: np.random.Generator) -> Scene:
     """A highway: three lanes each way, guard rails, little structure, long flat ground."""
     def h(x, y):
-        return 0.02 * np.sin(np.asarray(x) / 60.0)
+        return 0.02 * detmath.sin(np.asarray(x, dtype=np.float64) / 60.0)
 
     parts = [street.ground((-160, 560), (-90, 90), h, 11.5, 13.0, cell=4.0)]
     for side in (-1, 1):

@@ -11,6 +11,7 @@ from typing import Callable
 
 import numpy as np
 
+from dynbench.datasets.simulator import detmath
 from dynbench.datasets.simulator.materials import material_id
 
 
@@ -25,7 +26,7 @@ class Mesh:
         return len(self.triangles)
 
     def transformed(self, t: np.ndarray) -> "Mesh":
-        return Mesh(self.vertices @ t[:3, :3].T + t[:3, 3], self.triangles, self.materials)
+        return Mesh(detmath.apply(t, self.vertices), self.triangles, self.materials)
 
 
 def merge(meshes: list[Mesh]) -> Mesh:
@@ -52,16 +53,16 @@ def box(center, size, yaw: float = 0.0, material: str = "building") -> Mesh:
         [[-hx, -hy, -hz], [hx, -hy, -hz], [hx, hy, -hz], [-hx, hy, -hz],
          [-hx, -hy, hz], [hx, -hy, hz], [hx, hy, hz], [-hx, hy, hz]]
     )
-    c, s = np.cos(yaw), np.sin(yaw)
+    s, c = (float(x) for x in detmath.sincos(yaw))
     rot = np.array([[c, -s, 0], [s, c, 0], [0, 0, 1.0]])
-    verts = corners @ rot.T + np.asarray(center, dtype=np.float64)
+    verts = detmath.matmul(corners, rot.T) + np.asarray(center, dtype=np.float64)
     return Mesh(verts, _BOX_FACES.copy(), np.full(12, material_id(material), np.int16))
 
 
 def cylinder(base, radius: float, height: float, segments: int = 10, material: str = "pole") -> Mesh:
     """A closed upright cylinder standing on ``base``."""
-    a = np.linspace(0, 2 * np.pi, segments, endpoint=False)
-    ring = np.stack([radius * np.cos(a), radius * np.sin(a), np.zeros(segments)], axis=1)
+    s, c = detmath.sincos(np.linspace(0, 2 * detmath.PI, segments, endpoint=False))
+    ring = np.stack([radius * c, radius * s, np.zeros(segments)], axis=1)
     base = np.asarray(base, dtype=np.float64)
     verts = np.concatenate([ring + base, ring + base + [0, 0, height], [base, base + [0, 0, height]]])
     tris = []
@@ -74,7 +75,7 @@ def cylinder(base, radius: float, height: float, segments: int = 10, material: s
 
 
 def _icosphere(subdivisions: int) -> tuple[np.ndarray, np.ndarray]:
-    p = (1 + 5**0.5) / 2
+    p = (1 + np.sqrt(5.0)) / 2
     v = np.array(
         [[-1, p, 0], [1, p, 0], [-1, -p, 0], [1, -p, 0], [0, -1, p], [0, 1, p],
          [0, -1, -p], [0, 1, -p], [p, 0, -1], [p, 0, 1], [-p, 0, -1], [-p, 0, 1]], dtype=np.float64
@@ -82,7 +83,7 @@ def _icosphere(subdivisions: int) -> tuple[np.ndarray, np.ndarray]:
     f = [[0, 11, 5], [0, 5, 1], [0, 1, 7], [0, 7, 10], [0, 10, 11], [1, 5, 9], [5, 11, 4],
          [11, 10, 2], [10, 7, 6], [7, 1, 8], [3, 9, 4], [3, 4, 2], [3, 2, 6], [3, 6, 8],
          [3, 8, 9], [4, 9, 5], [2, 4, 11], [6, 2, 10], [8, 6, 7], [9, 8, 1]]
-    verts = list(v / np.linalg.norm(v, axis=1, keepdims=True))
+    verts = list(v / detmath.norm(v)[:, None])
     for _ in range(subdivisions):
         cache: dict[tuple[int, int], int] = {}
 
@@ -90,7 +91,7 @@ def _icosphere(subdivisions: int) -> tuple[np.ndarray, np.ndarray]:
             key = (min(a, b), max(a, b))
             if key not in cache:
                 m = (verts[a] + verts[b]) / 2
-                verts.append(m / np.linalg.norm(m))
+                verts.append(m / detmath.norm(m))
                 cache[key] = len(verts) - 1
             return cache[key]
 

@@ -11,7 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from dynbench.datasets import transforms
+from dynbench.datasets.simulator import detmath
 
 
 @dataclass(frozen=True)
@@ -37,11 +37,11 @@ def error_transforms(profile: PoseNoise, times: np.ndarray, rng: np.random.Gener
     dt = np.diff(np.concatenate([[times[0]], times]))
     walk_t = np.cumsum(rng.standard_normal((n, 3)) * np.sqrt(dt)[:, None] * profile.drift_m_per_sqrt_s, axis=0)
     walk_t[:, 2] *= 0.3  # vertical drift is smaller than horizontal
-    walk_yaw = np.cumsum(rng.standard_normal(n) * np.sqrt(dt) * np.deg2rad(profile.drift_yaw_deg_per_sqrt_s))
+    walk_yaw = np.cumsum(rng.standard_normal(n) * np.sqrt(dt) * (profile.drift_yaw_deg_per_sqrt_s * detmath.DEG))
     jit_t = rng.standard_normal((n, 3)) * profile.jitter_m
-    jit_r = rng.standard_normal((n, 3)) * np.deg2rad(profile.jitter_deg)
+    jit_r = rng.standard_normal((n, 3)) * (profile.jitter_deg * detmath.DEG)
     out = []
     for i in range(n):
-        rot = transforms.rotation_zyx(walk_yaw[i] + jit_r[i, 0], jit_r[i, 1], jit_r[i, 2])
-        out.append(transforms.matrix(rot, walk_t[i] + jit_t[i]))
+        rot = detmath.rotation_zyx(walk_yaw[i] + jit_r[i, 0], jit_r[i, 1], jit_r[i, 2])
+        out.append(detmath.matrix(rot, walk_t[i] + jit_t[i]))
     return out

@@ -7,6 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from dynbench.datasets.simulator import detmath
 from dynbench.datasets.simulator.materials import GROUND_MATERIALS, MATERIALS
 from dynbench.datasets.simulator.raycast import Hits
 from dynbench.datasets.simulator.sensors import SensorModel
@@ -15,7 +16,7 @@ _REFLECTIVITY = np.array([m.reflectivity for m in MATERIALS])
 _GROUND = np.array(sorted(GROUND_MATERIALS))
 # Multipath only appears on rays that come down steeply enough to be reflected into the ground;
 # grazing rays do not produce it (and could not put a point far below the surface anyway).
-_MIN_UNDERGROUND_DIP = np.sin(np.deg2rad(4.0))
+_MIN_UNDERGROUND_DIP = float(detmath.sin(4.0 * detmath.DEG))
 
 
 @dataclass
@@ -40,12 +41,12 @@ def measure(hits: Hits, directions_world: np.ndarray, sensor: SensorModel, rng: 
     in_range = np.isfinite(r) & (r >= sensor.min_range) & (r <= sensor.max_range)
     r = np.where(in_range, r, 0.0)
     reflectivity = np.where(hits.material >= 0, _REFLECTIVITY[np.maximum(hits.material, 0)], 0.0)
-    cos_inc = np.abs(np.einsum("ij,ij->i", hits.normal, directions_world))
+    cos_inc = np.abs(detmath.dot3(hits.normal, directions_world))
     cos_inc = np.where(in_range, cos_inc, 0.0)
 
     # Weak echoes are lost: far, dark and grazing returns drop out more often.
     rel = r / sensor.max_range
-    p_drop = sensor.dropout + 0.5 * rel**4 * (1.0 - reflectivity) + 0.15 * (cos_inc < 0.03)
+    p_drop = sensor.dropout + 0.5 * ((rel * rel) * (rel * rel)) * (1.0 - reflectivity) + 0.15 * (cos_inc < 0.03)
     keep = in_range & (drop_draw >= p_drop)
 
     measured = np.round((r + noise) / sensor.range_resolution) * sensor.range_resolution

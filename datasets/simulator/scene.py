@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from dynbench.datasets import transforms
+from dynbench.datasets.simulator import detmath
 from dynbench.datasets.simulator.actors import Actor
 from dynbench.datasets.simulator.meshes import Mesh
 from dynbench.datasets.simulator.trajectories import Height, Path
@@ -24,13 +24,14 @@ class Scene:
         """World-from-vehicle 4x4 at time ``t``: on the ground, pitched and rolled with its slope."""
         x, y, yaw = self.ego_path.planar_pose(t)
         h = self.ground_height
-        c, s, d = np.cos(yaw), np.sin(yaw), 1.5
+        s, c = (float(v) for v in detmath.sincos(yaw))
+        d = 1.5
         xs = np.array([x, x + d * c, x - d * c, x - d * s, x + d * s])
         ys = np.array([y, y + d * s, y - d * s, y + d * c, y - d * c])
         z = h(xs, ys)
-        pitch = -np.arctan2(z[1] - z[2], 2 * d)
-        roll = np.arctan2(z[4] - z[3], 2 * d)
-        return transforms.matrix(transforms.rotation_zyx(yaw, pitch, roll), (x, y, z[0]))
+        pitch = -float(detmath.atan2(z[1] - z[2], 2 * d))
+        roll = float(detmath.atan2(z[4] - z[3], 2 * d))
+        return detmath.matrix(detmath.rotation_zyx(yaw, pitch, roll), (x, y, z[0]))
 
     def actor_meshes_at(self, t: float) -> list[Mesh]:
         return [a.mesh_at(t, self.ground_height) for a in self.actors]

@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from dynbench.datasets import transforms
+from dynbench.datasets.simulator import detmath
 
 
 @dataclass(frozen=True)
@@ -41,13 +41,15 @@ class SensorModel:
         """
         if self.pattern == "rosette":
             return self._rosette(azimuth_thinning, phase)
-        step = np.deg2rad(self.azimuth_step_deg * azimuth_thinning)
-        columns = int(round(2 * np.pi / step))
-        az = (np.arange(columns) + phase) * (2 * np.pi / columns)
-        el = np.deg2rad(np.asarray(self.elevations_deg))
-        az_g, el_g = np.meshgrid(az, el, indexing="xy")  # beam-major: rows are beams
+        step = self.azimuth_step_deg * azimuth_thinning * detmath.DEG
+        columns = int(round(2 * detmath.PI / step))
+        az = (np.arange(columns) + phase) * (2 * detmath.PI / columns)
+        el = np.asarray(self.elevations_deg, dtype=np.float64) * detmath.DEG
+        s_az, c_az = detmath.sincos(az)
+        s_el, c_el = detmath.sincos(el)
+        # beam-major: rows are beams
         dirs = np.stack(
-            [np.cos(el_g) * np.cos(az_g), np.cos(el_g) * np.sin(az_g), np.sin(el_g)], axis=-1
+            [c_el[:, None] * c_az[None, :], c_el[:, None] * s_az[None, :], np.repeat(s_el[:, None], columns, axis=1)], axis=-1
         ).reshape(-1, 3)
         beams = np.repeat(np.arange(len(el)), columns)
         return dirs, beams
@@ -56,14 +58,16 @@ class SensorModel:
         # Four emitters sweep sinusoidally in elevation while the head spins; the two frequencies
         # are incommensurate, so the pattern never repeats (like a Livox Mid-360).
         n = self.points_per_sweep // thinning
-        lo, hi = np.deg2rad(self.elevations_deg[0]), np.deg2rad(self.elevations_deg[-1])
+        lo, hi = self.elevations_deg[0] * detmath.DEG, self.elevations_deg[-1] * detmath.DEG
         k = np.arange(n, dtype=np.float64)
         emitter = (k % 4).astype(np.int64)
         s = (k + phase * n) / n  # sweep-relative time in [0, 1) plus a per-sweep advance
-        az = 2 * np.pi * (s * 3.0 + emitter / 4.0) + 0.5 * np.sin(2 * np.pi * s * 5.0)
-        u = 0.5 + 0.5 * np.sin(2 * np.pi * (s * 1240.61803398875 + emitter * 0.25) + phase * 7.0)
+        az = 2 * detmath.PI * (s * 3.0 + emitter / 4.0) + 0.5 * detmath.sin(2 * detmath.PI * s * 5.0)
+        u = 0.5 + 0.5 * detmath.sin(2 * detmath.PI * (s * 1240.61803398875 + emitter * 0.25) + phase * 7.0)
         el = lo + (hi - lo) * u
-        dirs = np.stack([np.cos(el) * np.cos(az), np.cos(el) * np.sin(az), np.sin(el)], axis=1)
+        s_az, c_az = detmath.sincos(az)
+        s_el, c_el = detmath.sincos(el)
+        dirs = np.stack([c_el * c_az, c_el * s_az, s_el], axis=1)
         return dirs, emitter
 
 
@@ -102,8 +106,8 @@ class SensorMount:
     _matrix: np.ndarray = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
-        r, p, y = np.deg2rad(self.rpy_deg)
-        object.__setattr__(self, "_matrix", transforms.matrix(transforms.rotation_zyx(y, p, r), self.translation))
+        r, p, y = (a * detmath.DEG for a in self.rpy_deg)
+        object.__setattr__(self, "_matrix", detmath.matrix(detmath.rotation_zyx(y, p, r), self.translation))
 
     @property
     def vehicle_from_sensor(self) -> np.ndarray:

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from dynbench.datasets.simulator import meshes
+from dynbench.datasets.simulator import detmath, meshes
 from dynbench.datasets.simulator.materials import material_id
 from dynbench.datasets.simulator.meshes import Mesh
 from dynbench.datasets.simulator.trajectories import Height
@@ -101,7 +101,6 @@ def pole_row(rng, x_range, y: float, spacing: float, height: Height) -> list[Mes
 def parked_cars(rng, x_range, y: float, height: Height, fill: float = 0.6, keep_clear=()) -> list[Mesh]:
     """Cars parked along the kerb: static geometry (they never move in the sequence)."""
     from dynbench.datasets.simulator.actors import CAR, VAN, body_mesh
-    from dynbench.datasets import transforms
 
     out, x = [], x_range[0]
     while x < x_range[1]:
@@ -111,8 +110,8 @@ def parked_cars(rng, x_range, y: float, height: Height, fill: float = 0.6, keep_
         if rng.random() < fill and not clear:
             cx = x + length / 2
             z = float(height(np.array([cx]), np.array([y]))[0])
-            yaw = rng.uniform(-0.04, 0.04) + (np.pi if rng.random() < 0.5 else 0.0)
-            body = body_mesh(kind).transformed(transforms.matrix(transforms.rotation_zyx(yaw), (cx, y, z)))
+            yaw = rng.uniform(-0.04, 0.04) + (detmath.PI if rng.random() < 0.5 else 0.0)
+            body = body_mesh(kind).transformed(detmath.matrix(detmath.rotation_zyx(yaw), (cx, y, z)))
             body.materials = np.full(body.num_triangles, material_id("parked_car"), np.int16)
             out.append(body)
         x += length + rng.uniform(0.8, 3.0)
@@ -121,5 +120,5 @@ def parked_cars(rng, x_range, y: float, height: Height, fill: float = 0.6, keep_
 
 def wall(x0, y0, x1, y1, height_m: float, z: float = 0.0, thickness: float = 0.3, material: str = "structure") -> Mesh:
     cx, cy = (x0 + x1) / 2, (y0 + y1) / 2
-    length = float(np.hypot(x1 - x0, y1 - y0))
-    return meshes.box((cx, cy, z + height_m / 2 - 0.2), (length, thickness, height_m + 0.4), np.arctan2(y1 - y0, x1 - x0), material)
+    length = float(detmath.hypot(x1 - x0, y1 - y0))
+    return meshes.box((cx, cy, z + height_m / 2 - 0.2), (length, thickness, height_m + 0.4), float(detmath.atan2(y1 - y0, x1 - x0)), material)

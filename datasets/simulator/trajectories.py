@@ -12,6 +12,8 @@ from typing import Callable
 
 import numpy as np
 
+from dynbench.datasets.simulator import detmath
+
 Height = Callable[[np.ndarray, np.ndarray], np.ndarray]
 
 
@@ -25,7 +27,7 @@ class Path:
 
     def __post_init__(self) -> None:
         pts = np.asarray(self.waypoints, dtype=np.float64)
-        seg = np.linalg.norm(np.diff(pts, axis=0), axis=1)
+        seg = detmath.norm(np.diff(pts, axis=0))
         object.__setattr__(self, "_cum", np.concatenate([[0.0], np.cumsum(seg)]))
 
     @property
@@ -57,10 +59,10 @@ class Path:
         s = self.distance(t)
         i = int(np.clip(np.searchsorted(self._cum, s, side="right") - 1, 0, len(pts) - 2))
         d = pts[i + 1] - pts[i]
-        seg = np.linalg.norm(d)
+        seg = float(detmath.norm(d))
         frac = 0.0 if seg == 0 else (s - self._cum[i]) / seg
         x, y = pts[i] + frac * d
-        return float(x), float(y), float(np.arctan2(d[1], d[0]))
+        return float(x), float(y), float(detmath.atan2(d[1], d[0]))
 
 
 def straight(x0: float, y: float, x1: float, speed: float, **kw) -> Path:
