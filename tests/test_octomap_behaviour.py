@@ -39,7 +39,8 @@ def _scores(seq_dir: Path, tmp_path: Path, method: str, **overrides) -> dict:
 
 @pytest.fixture(scope="module")
 def kitti_urban(tmp_path_factory) -> Path:
-    return _sequence(tmp_path_factory, "kitti-urban", "default", None)  # the preset's 12 sweeps
+    # The 12 thinned sweeps these relations were measured on (the default suite has 6 real ones).
+    return _sequence(tmp_path_factory, "kitti-urban", "quick", None)
 
 
 @pytest.fixture(scope="module")
@@ -73,7 +74,7 @@ def test_noise_filter_cuts_the_ray_casting_work(kitti_urban_results):
 
 def test_sparse_sensor_relations(tmp_path_factory, tmp_path):
     """A VLP-16 on a slow cart in a hall (the paper's semi-indoor set): the sparse rings."""
-    seq = _sequence(tmp_path_factory, "semi-indoor", "default", 10)
+    seq = _sequence(tmp_path_factory, "semi-indoor", "quick", 10)
     plain, g = (_scores(seq, tmp_path, m) for m in ("octomap", "octomap_g"))
     assert g["SA"] > plain["SA"]
 

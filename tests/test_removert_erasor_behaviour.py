@@ -2,8 +2,8 @@
 
 Removert keeps almost all static points but removes few dynamic ones (highest SA, lowest DA);
 ERASOR removes most dynamic points but is blind above max_h (a large truck keeps its top).
-The SA side needs KITTI-like angular density: the default scale thins the azimuth step to
-0.864 deg, coarser than Removert's 0.4 deg pixels, so far ground at grazing angles is "seen
+The SA side needs KITTI-like angular density: the quick scale these tests use thins the azimuth
+step to 0.864 deg, coarser than Removert's 0.4 deg pixels, so far ground at grazing angles is "seen
 through" within a pixel and Removert's SA falls to ~94 % (below ERASOR's; more sweeps make it
 lower, not higher: docs/methods/removert.md); on the full-scale sequence it is 99 % as in
 Table I (the slow test)."""
@@ -21,6 +21,11 @@ from dynbench.datasets.simulator.generate import generate_sequence
 from dynbench.harness.evaluation import evaluate
 from dynbench.harness.registry import get_registry
 
+# The sampling these behaviours were measured on: 12 sweeps over 14 s. The default suite's 6
+# real-geometry sweeps are 2.8 s apart, too few for ERASOR's scan-to-map comparison to see a
+# passing truck (measured: 16 % of its body removed instead of 94 %).
+SCALE = "quick"
+
 
 def _scores(method: str, seq_dir: Path, out: Path) -> dict:
     run = run_method(get_registry().methods[method], seq_dir, out)
@@ -31,7 +36,7 @@ def _scores(method: str, seq_dir: Path, out: Path) -> dict:
 @pytest.fixture(scope="module")
 def urban(tmp_path_factory) -> Path:
     seq_dir = tmp_path_factory.mktemp("urban") / "seq"
-    write_sequence(generate_sequence("kitti-urban"), seq_dir)
+    write_sequence(generate_sequence("kitti-urban", scale=SCALE), seq_dir)
     return seq_dir
 
 
@@ -43,7 +48,7 @@ def test_removert_removes_fewer_dynamic_points_than_erasor(urban, tmp_path):
 
 
 def test_erasor_keeps_truck_points_above_max_h(tmp_path):
-    seq = generate_sequence("failure-large-truck")
+    seq = generate_sequence("failure-large-truck", scale=SCALE)
     write_sequence(seq, tmp_path / "seq")
     run = run_method(get_registry().methods["erasor"], tmp_path / "seq", tmp_path / "out")
     assert run.ok, run.log_tail

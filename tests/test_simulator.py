@@ -81,12 +81,19 @@ def test_hdl64e_geometry(urban):
     assert len(beams) == 64
     assert beams.max() == pytest.approx(2.0, abs=0.05) and beams.min() == pytest.approx(-24.8, abs=0.05)
     assert np.all(np.diff(beams[32:]) < 0.4)  # the upper block is the dense one (1/3 deg)
-    # default scale: the 0.1728 deg step thinned 5x -> 417 columns x 64 beams rays per scan
-    rays = 64 * round(360 / (0.1728 * 5))
+    # default scale keeps the real geometry: the 0.1728 deg step -> 2083 columns x 64 beams per scan
+    rays = 64 * round(360 / 0.1728)
+    assert urban.sequence.metadata["azimuth_step_deg"] == [0.1728]
     counts = np.array([len(f) for f in urban.sequence.frames])
     assert np.all(counts <= rays) and np.all(counts > 0.85 * rays)
     r = np.concatenate([_ranges(urban, i) for i in range(urban.sequence.num_frames)])
     assert r.max() <= 120.0 + NOISE_BOUND and r.max() > 100.0 and r.min() >= 0.9 - NOISE_BOUND
+
+
+def test_quick_scale_thins_the_azimuth_only():
+    quick = simulate("kitti-urban", 0, scale="quick", frames=1)
+    assert quick.sequence.metadata["azimuth_step_deg"] == [0.864]
+    assert 64 * 417 >= len(quick.sequence.frames[0]) > 0.85 * 64 * 417
 
 
 def test_full_scale_scan_is_kitti_sized():

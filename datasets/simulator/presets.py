@@ -1,9 +1,10 @@
 """The named scenarios: a scene, a sensor rig and how densely each scale samples them.
 
 Every preset spans the same 14 s of scene time (KITTI 00's benchmark excerpt is 141 frames at
-10 Hz). ``full`` samples it at the sensor's real rate and azimuth step; ``default`` samples
-fewer sweeps over the same span with a thinned azimuth step, so tests stay fast while the map
-still covers the whole scene.
+10 Hz). ``full`` samples it at the sensor's real rate; ``default`` (the suite the demo and the
+leaderboard run) casts the same real scan geometry, every beam at the instrument's own azimuth step,
+but fewer sweeps over the span, so ``make demo`` stays within its time budget. ``quick`` is for tests
+that need speed only: fewer sweeps still, with a thinned azimuth step; no leaderboard shows it.
 """
 
 from __future__ import annotations
@@ -18,13 +19,13 @@ from dynbench.datasets.simulator.scene import Scene
 from dynbench.datasets.simulator.sensors import SensorMount
 
 DURATION_S = 14.0
-SCALES = ("default", "full")
+SCALES = ("default", "quick", "full")
 
 
 @dataclass(frozen=True)
 class Sampling:
     frames: int  # sweeps (per sensor) over the preset's duration
-    azimuth_thinning: int  # cast every n-th azimuth column of the real instrument
+    azimuth_thinning: int  # cast every n-th azimuth column of the real instrument (1: all of them)
 
 
 @dataclass(frozen=True)
@@ -34,37 +35,45 @@ class Preset:
     build: Callable[[np.random.Generator], Scene]
     rig: tuple[SensorMount, ...]
     default: Sampling
+    quick: Sampling
     full: Sampling = Sampling(141, 1)
     underground_share: float = 0.004  # share of steep ground returns pushed below the surface
 
     def sampling(self, scale: str) -> Sampling:
         if scale not in SCALES:
             raise ValueError(f"unknown scale {scale!r} (known: {', '.join(SCALES)})")
-        return self.default if scale == "default" else self.full
+        return getattr(self, scale)
 
 
+# Real geometry at default scale: an HDL-64E sweep is ~125 k points and a VLP-32C pair ~110 k, so
+# those presets get 6 and 4 sweeps; the VLP-16 (~28 k) 10 and the Livox-like rosette (20 k) 20.
+# ``quick`` is what ``default`` was up to generator version 2 (about one sweep a second, thinned).
+_HDL = dict(default=Sampling(6, 1), quick=Sampling(12, 5))
 PRESETS: dict[str, Preset] = {
     p.name: p
     for p in (
         Preset("kitti-urban", "KITTI-like residential street, HDL-64E: houses, parked cars, trees, poles, "
-               "cars both ways, a cyclist, pedestrians", layout_streets.kitti_urban, sensors.KITTI_RIG, Sampling(12, 5)),
+               "cars both ways, a cyclist, pedestrians", layout_streets.kitti_urban, sensors.KITTI_RIG, **_HDL),
         Preset("kitti-highway", "highway at 25 m/s, HDL-64E: fast traffic, a truck, sparse structure, "
-               "long grazing-angle ground", layout_streets.kitti_highway, sensors.KITTI_RIG, Sampling(12, 5)),
+               "long grazing-angle ground", layout_streets.kitti_highway, sensors.KITTI_RIG, **_HDL),
         Preset("av2-city", "Argoverse-2-like city intersection, two VLP-32C: many pedestrians, poles and "
-               "trees, a bus and a truck", layout_streets.av2_city, sensors.AV2_RIG, Sampling(8, 4)),
+               "trees, a bus and a truck", layout_streets.av2_city, sensors.AV2_RIG,
+               Sampling(4, 1), Sampling(8, 4)),
         Preset("semi-indoor", "covered hall, VLP-16 on a slow cart: people close to walls and pillars, "
-               "people standing still a long time before they leave", layout_indoor.semi_indoor, sensors.CART_RIG, Sampling(20, 2)),
+               "people standing still a long time before they leave", layout_indoor.semi_indoor, sensors.CART_RIG,
+               Sampling(10, 1), Sampling(20, 2)),
         Preset("mid360-semi-indoor", "the semi-indoor hall seen by a handheld Livox-Mid-360-like "
-               "non-repetitive scanner", layout_indoor.semi_indoor, sensors.HANDHELD_RIG, Sampling(20, 1)),
+               "non-repetitive scanner", layout_indoor.semi_indoor, sensors.HANDHELD_RIG,
+               Sampling(20, 1), Sampling(20, 1)),
         Preset("failure-sloped-ground", "Fig. 2a/2b: a hill onto a plateau, far ground at grazing angles, "
-               "noise below the ground", layout_failures.sloped_ground, sensors.KITTI_RIG, Sampling(12, 5),
+               "noise below the ground", layout_failures.sloped_ground, sensors.KITTI_RIG, **_HDL,
                underground_share=0.01),
         Preset("failure-open-sky", "Fig. 2c: moving objects in an open field with nothing behind them",
-               layout_failures.open_sky, sensors.KITTI_RIG, Sampling(12, 5)),
+               layout_failures.open_sky, sensors.KITTI_RIG, **_HDL),
         Preset("failure-tree-pedestrians", "Fig. 3a: pedestrians walking under low tree canopies",
-               layout_failures.tree_pedestrians, sensors.KITTI_RIG, Sampling(12, 5)),
+               layout_failures.tree_pedestrians, sensors.KITTI_RIG, **_HDL),
         Preset("failure-large-truck", "Fig. 2c/3b: large trucks beside the ego vehicle, a wall on one side",
-               layout_failures.large_truck, sensors.KITTI_RIG, Sampling(12, 5)),
+               layout_failures.large_truck, sensors.KITTI_RIG, **_HDL),
     )
 }
 

@@ -57,8 +57,9 @@ def list_command(as_json: bool) -> None:
 @click.option("--out", "out_dir", required=True, type=click.Path(path_type=Path), help="Folder to write.")
 @click.option("--seed", default=0, show_default=True, help="Scene and noise seed.")
 @click.option("--frames", type=click.IntRange(min=1), default=None, help="Sweeps per sensor (default: the scale's).")
-@click.option("--scale", type=click.Choice(["default", "full"]), default="default", show_default=True,
-              help="default: small and fast; full: KITTI-00-sized (141 sweeps, real azimuth step).")
+@click.option("--scale", type=click.Choice(["default", "quick", "full"]), default="default", show_default=True,
+              help="default: the real scan geometry, a few sweeps (the leaderboard's suite); quick: fewer "
+                   "points for tests (thinned azimuth); full: KITTI-00-sized (141 sweeps).")
 @click.option("--duration", "duration_s", type=click.FloatRange(min=0.0), default=None,
               help="Scene time (s) the sweeps span, from the start (default: the preset's 14 s); "
                    "--frames 30 --duration 2.9 is 30 consecutive sweeps at 10 Hz.")
