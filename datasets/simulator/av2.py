@@ -27,7 +27,7 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.feather as feather
 
-from dynbench.datasets import transforms
+from dynbench.datasets.simulator import detmath
 from dynbench.datasets.simulator.atomic import atomic_folder
 from dynbench.datasets.simulator.generate import Simulation
 
@@ -40,7 +40,7 @@ def _ns(t: float) -> int:
 
 
 def _pose_columns(mats: list[np.ndarray]) -> dict[str, pa.Array]:
-    vecs = np.array([transforms.pose_vector(m) for m in mats]).reshape(-1, 7)
+    vecs = np.array([detmath.pose_vector(m) for m in mats]).reshape(-1, 7)
     names = ("tx_m", "ty_m", "tz_m", "qw", "qx", "qy", "qz")
     return {n: pa.array(vecs[:, i], pa.float64()) for i, n in enumerate(names)}
 
@@ -65,21 +65,21 @@ def export_av2(sim: Simulation, out_dir: str | Path, overwrite: bool = False) ->
             frames = np.flatnonzero(sim.sweep == sweep)
             ts = _ns(float(seq.timestamps[frames[0]]))
             # The ego pose the log reports: the first sensor's reported pose, back through its mount.
-            city_from_ego = transforms.pose_matrix(seq.poses[frames[0]]) @ transforms.invert(sim.mounts[frames[0]].vehicle_from_sensor)
-            ego_from_city = transforms.invert(city_from_ego)
+            city_from_ego = detmath.matmul(detmath.pose_matrix(seq.poses[frames[0]]), detmath.invert(sim.mounts[frames[0]].vehicle_from_sensor))
+            ego_from_city = detmath.invert(city_from_ego)
             ego_rows[ts] = city_from_ego
             cols = {k: [] for k in ("x", "y", "z", "intensity", "laser_number", "offset_ns")}
             actor_counts: dict[int, int] = {}
             for f in frames:
                 fr = seq.frames[f]
                 world = np.stack([fr["x"], fr["y"], fr["z"]], axis=1)
-                ego = transforms.apply(ego_from_city, world)
-                local = transforms.apply(transforms.invert(transforms.pose_matrix(seq.poses[f])), world)
-                azimuth = np.mod(np.arctan2(local[:, 1], local[:, 0]), 2 * np.pi)
+                ego = detmath.apply(ego_from_city, world)
+                local = detmath.apply(detmath.invert(detmath.pose_matrix(seq.poses[f])), world)
+                azimuth = np.mod(detmath.atan2(local[:, 1], local[:, 0]), 2 * detmath.PI)
                 cols["x"].append(ego[:, 0]), cols["y"].append(ego[:, 1]), cols["z"].append(ego[:, 2])
                 cols["intensity"].append(np.round(fr["intensity"] * 255).astype(np.uint8))
                 cols["laser_number"].append((sim.beams[f] + laser_base[sim.mounts[f].name]).astype(np.uint8))
-                cols["offset_ns"].append((azimuth / (2 * np.pi) * SWEEP_PERIOD_NS).astype(np.uint32))
+                cols["offset_ns"].append((azimuth / (2 * detmath.PI) * SWEEP_PERIOD_NS).astype(np.uint32))
                 ids, counts = np.unique(seq.point_annotations["actor_id"][offsets[f]:offsets[f + 1]], return_counts=True)
                 for i, c in zip(ids, counts):
                     if i >= 0:
@@ -94,9 +94,9 @@ def export_av2(sim: Simulation, out_dir: str | Path, overwrite: bool = False) ->
             for aid in sorted(actor_counts):
                 actor = by_id[aid]
                 length, width, height = actor.kind.size
-                centre = actor.world_from_body(t, sim.scene.ground_height) @ transforms.matrix(np.eye(3), (0, 0, height / 2))
-                ego_from_obj = ego_from_city @ centre
-                v = transforms.pose_vector(ego_from_obj)
+                centre = detmath.matmul(actor.world_from_body(t, sim.scene.ground_height), detmath.matrix(np.eye(3), (0, 0, height / 2)))
+                ego_from_obj = detmath.matmul(ego_from_city, centre)
+                v = detmath.pose_vector(ego_from_obj)
                 for k, val in zip(("tx_m", "ty_m", "tz_m", "qw", "qx", "qy", "qz"), v):
                     ann[k].append(float(val))
                 ann["timestamp_ns"].append(ts)

@@ -161,6 +161,28 @@ def quat_from_rotation(m: np.ndarray) -> np.ndarray:
     return -q if q[0] < 0 else q
 
 
+def invert(t: np.ndarray) -> np.ndarray:
+    """Inverse of a rigid 4x4 transform."""
+    r = np.asarray(t, dtype=np.float64)[:3, :3]
+    return matrix(r.T, -matmul(r.T, t[:3, 3:4])[:, 0])
+
+
+def rotation_from_quat(q: np.ndarray) -> np.ndarray:
+    w, x, y, z = np.asarray(q, dtype=np.float64) / norm(q)
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+        ]
+    )
+
+
+def pose_matrix(v: np.ndarray) -> np.ndarray:
+    """4x4 matrix of a ``tx ty tz qw qx qy qz`` vector."""
+    return matrix(rotation_from_quat(v[3:7]), v[:3])
+
+
 def pose_vector(t: np.ndarray) -> np.ndarray:
     """``tx ty tz qw qx qy qz`` of a 4x4 matrix."""
     return np.concatenate([t[:3, 3], quat_from_rotation(t[:3, :3])])

@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from dynbench.datasets import transforms
+from dynbench.datasets.simulator import detmath
 from dynbench.datasets.simulator.atomic import atomic_folder
 from dynbench.datasets.simulator.generate import Simulation
 from dynbench.datasets.simulator.materials import MATERIALS
@@ -74,19 +74,19 @@ def export_semantickitti(sim: Simulation, out_dir: str | Path, overwrite: bool =
         (tmp / "labels").mkdir()
         first_inv = None
         pose_lines, time_lines = [], []
-        tr_inv = transforms.invert(TR_VELO_TO_CAM)
+        tr_inv = detmath.invert(TR_VELO_TO_CAM)
         for i, frame in enumerate(seq.frames):
-            world_from_velo = transforms.pose_matrix(seq.poses[i])  # the pose the sequence reports
+            world_from_velo = detmath.pose_matrix(seq.poses[i])  # the pose the sequence reports
             world = np.stack([frame["x"], frame["y"], frame["z"]], axis=1).astype(np.float64)
-            local = transforms.apply(transforms.invert(world_from_velo), world)
+            local = detmath.apply(detmath.invert(world_from_velo), world)
             scan = np.empty((len(frame), 4), np.float32)
             scan[:, :3] = local
             scan[:, 3] = frame["intensity"]
             scan.tofile(tmp / "velodyne" / f"{i:06d}.bin")
             point_labels(sim, i).astype("<u4").tofile(tmp / "labels" / f"{i:06d}.label")
             if first_inv is None:
-                first_inv = transforms.invert(world_from_velo)
-            cam_pose = TR_VELO_TO_CAM @ (first_inv @ world_from_velo) @ tr_inv
+                first_inv = detmath.invert(world_from_velo)
+            cam_pose = detmath.matmul(detmath.matmul(TR_VELO_TO_CAM, detmath.matmul(first_inv, world_from_velo)), tr_inv)
             pose_lines.append(_row(cam_pose[:3].ravel()))
             time_lines.append(f"{seq.timestamps[i] - seq.timestamps[0]:.6e}")
         (tmp / "poses.txt").write_text("\n".join(pose_lines) + "\n")
