@@ -81,12 +81,19 @@ def test_hdl64e_geometry(urban):
     assert len(beams) == 64
     assert beams.max() == pytest.approx(2.0, abs=0.05) and beams.min() == pytest.approx(-24.8, abs=0.05)
     assert np.all(np.diff(beams[32:]) < 0.4)  # the upper block is the dense one (1/3 deg)
-    # default scale: the 0.1728 deg step thinned 5x -> 417 columns x 64 beams rays per scan
-    rays = 64 * round(360 / (0.1728 * 5))
+    # default scale keeps the real geometry: the 0.1728 deg step -> 2083 columns x 64 beams per scan
+    rays = 64 * round(360 / 0.1728)
+    assert urban.sequence.metadata["azimuth_step_deg"] == [0.1728]
     counts = np.array([len(f) for f in urban.sequence.frames])
     assert np.all(counts <= rays) and np.all(counts > 0.85 * rays)
     r = np.concatenate([_ranges(urban, i) for i in range(urban.sequence.num_frames)])
     assert r.max() <= 120.0 + NOISE_BOUND and r.max() > 100.0 and r.min() >= 0.9 - NOISE_BOUND
+
+
+def test_quick_scale_thins_the_azimuth_only():
+    quick = simulate("kitti-urban", 0, scale="quick", frames=1)
+    assert quick.sequence.metadata["azimuth_step_deg"] == [0.864]
+    assert 64 * 417 >= len(quick.sequence.frames[0]) > 0.85 * 64 * 417
 
 
 def test_full_scale_scan_is_kitti_sized():
@@ -140,6 +147,12 @@ def _range_along_rays(mesh: Mesh, origin: np.ndarray, points: np.ndarray) -> tup
     return dist, scene.cast_rays(o3d.core.Tensor(rays))["t_hit"].numpy()
 
 
+def _all_but_grazing(ok: np.ndarray) -> bool:
+    """All true but for a few rays: a point's float32 coordinates move the re-cast ray by ~1e-6 m,
+    which can put a ray that grazes an edge within that distance on the other side of it."""
+    return int((~ok).sum()) <= 2 + len(ok) // 10_000
+
+
 @pytest.mark.parametrize("fixture", ["urban", "indoor"])
 def test_labels_match_the_meshes(fixture, request):
     """Re-cast each point's own ray: a dynamic point lies on its actor's surface (and nothing
@@ -161,14 +174,14 @@ def test_labels_match_the_meshes(fixture, request):
         for aid in np.unique(actor[actor >= 0]):
             pts = xyz[actor == aid]
             measured, on_actor = _range_along_rays(by_id[int(aid)].mesh_at(t, scene.ground_height), origin, pts)
-            assert np.abs(measured - on_actor).max() < NOISE_BOUND
+            assert _all_but_grazing(np.abs(measured - on_actor) < NOISE_BOUND)
             _, on_static = _range_along_rays(scene.static, origin, pts)
-            assert np.all(on_static > on_actor)  # the actor is the nearest surface
+            assert _all_but_grazing(on_static > on_actor)  # the actor is the nearest surface
             checked_dynamic += len(pts)
         static = xyz[label == 0]
         measured, on_static = _range_along_rays(scene.static, origin, static)
         below = static[:, 2] < scene.ground_height(static[:, 0], static[:, 1]) - 0.02
-        assert np.all((np.abs(measured - on_static) < NOISE_BOUND) | below)
+        assert _all_but_grazing((np.abs(measured - on_static) < NOISE_BOUND) | below)
         assert (~below).sum() > 0.99 * len(static)
     assert checked_dynamic > 100
 
