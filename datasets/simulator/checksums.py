@@ -3,9 +3,10 @@ committed record (``suite_checksums.json``).
 
 The record is what "bit-reproducible" means in practice: any x86-64 or aarch64 machine, at any
 thread count, must regenerate these bytes (docs/simulator.md says how that is achieved and which
-machines were tried). Rewrite it only together with a ``GENERATOR_VERSION`` bump::
+machines were tried). Rewrite it only together with a ``GENERATOR_VERSION`` bump, into the
+source tree (an installed package's copy is not what is committed)::
 
-    python -m dynbench.datasets.simulator.checksums --write
+    python -m dynbench.datasets.simulator.checksums --write datasets/simulator/suite_checksums.json
 """
 
 from __future__ import annotations
@@ -56,14 +57,15 @@ def main(argv: list[str] | None = None) -> int:
     from dynbench.datasets.simulator.presets import PRESETS
 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--write", action="store_true", help=f"rewrite {RECORD.name} instead of checking it")
+    parser.add_argument("--write", metavar="PATH", type=Path, default=None,
+                        help=f"write the record to PATH (the source tree's {RECORD.name}) instead of checking")
     parser.add_argument("presets", nargs="*", help="presets to check (default: all)")
     args = parser.parse_args(argv)
-    if args.write:
+    if args.write is not None:
         record = {"generator_version": GENERATOR_VERSION, "seed": SEED, "scale": SCALE,
                   "presets": {name: sequence_checksums(name) for name in PRESETS}}
-        RECORD.write_text(json.dumps(record, indent=1, sort_keys=False) + "\n")
-        print(f"wrote {RECORD}")
+        args.write.write_text(json.dumps(record, indent=1, sort_keys=False) + "\n")
+        print(f"wrote {args.write}")
         return 0
     failed = 0
     record = load_record()

@@ -47,15 +47,21 @@ class Preset:
 
 # Real geometry at default scale: an HDL-64E sweep is ~125 k points and a VLP-32C pair ~110 k, so
 # those presets get 6 and 4 sweeps; the VLP-16 (~28 k) 10 and the Livox-like rosette (20 k) 20.
+# kitti-urban, the KITTI 00 of the suite, gets 24: ERASOR compares every 4th scan with the map and
+# Octomap needs repeated passes through vacated space, so with 6 sweeps over 14 s neither shows the
+# behaviour it has on KITTI (ERASOR DA 16 at 6 sweeps, 84 at 12, 92 at 24; SA 90 / 87 / 67).
+# kitti-highway gets 12 (its far rays make each sweep the suite's most expensive to ray-cast).
 # ``quick`` is what ``default`` was up to generator version 2 (about one sweep a second, thinned).
 _HDL = dict(default=Sampling(6, 1), quick=Sampling(12, 5))
 PRESETS: dict[str, Preset] = {
     p.name: p
     for p in (
         Preset("kitti-urban", "KITTI-like residential street, HDL-64E: houses, parked cars, trees, poles, "
-               "cars both ways, a cyclist, pedestrians", layout_streets.kitti_urban, sensors.KITTI_RIG, **_HDL),
+               "cars both ways, a cyclist, pedestrians", layout_streets.kitti_urban, sensors.KITTI_RIG,
+               Sampling(24, 1), Sampling(12, 5)),
         Preset("kitti-highway", "highway at 25 m/s, HDL-64E: fast traffic, a truck, sparse structure, "
-               "long grazing-angle ground", layout_streets.kitti_highway, sensors.KITTI_RIG, **_HDL),
+               "long grazing-angle ground", layout_streets.kitti_highway, sensors.KITTI_RIG,
+               Sampling(12, 1), Sampling(12, 5)),
         Preset("av2-city", "Argoverse-2-like city intersection, two VLP-32C: many pedestrians, poles and "
                "trees, a bus and a truck", layout_streets.av2_city, sensors.AV2_RIG,
                Sampling(4, 1), Sampling(8, 4)),
