@@ -110,7 +110,7 @@ class MergedRuns {
 
 }  // namespace
 
-UpdateCounts apply_sorted_updates(octomap::OcTree& tree, std::vector<SortedRun> runs) {
+UpdateCounts apply_sorted_updates(octomap::OcTree& tree, std::vector<SortedRun> runs, UpdateRule rule) {
   MergedRuns updates(std::move(runs));
   UpdateCounts counts;
   const float hit = tree.getProbHitLog(), miss = tree.getProbMissLog();
@@ -120,24 +120,18 @@ UpdateCounts apply_sorted_updates(octomap::OcTree& tree, std::vector<SortedRun> 
     return (update >= 0 && value >= clamp_max) || (update <= 0 && value <= clamp_min);
   };
 
-  // path[l]: the node at level l of the previous voxel's walk, valid for l <= path_depth.
+  // path[l]: the node at level l of the previous walk, valid for l <= path_depth.
   std::array<octomap::OcTreeNode*, kDepth + 1> path{};
   unsigned path_depth = 0;
   std::uint64_t previous = 0;
   bool have_path = false;
 
-  while (!updates.empty()) {
-    // One voxel: the run of equal codes; occupied when any entry of the run is.
-    const std::uint64_t code = updates.peek() >> 1;
-    bool occupied = false;
-    while (!updates.empty() && (updates.peek() >> 1) == code) occupied |= (updates.pop() & 1) != 0;
-    const float update = occupied ? hit : miss;
-    occupied ? ++counts.occupied : ++counts.free;
-
+  // One updateNode(key, update): a walk from where the previous one left the tree.
+  const auto update_voxel = [&](std::uint64_t code, float update) {
     if (tree.getRoot() == nullptr) {  // octomap creates the root itself
       tree.updateNode(octomap::OcTreeKey(unpack(key_of_morton(code))), update, true);
       have_path = false;
-      continue;
+      return;
     }
     unsigned level = 0;
     if (have_path) {
@@ -177,6 +171,25 @@ UpdateCounts apply_sorted_updates(octomap::OcTree& tree, std::vector<SortedRun> 
     }
     previous = code;
     have_path = true;
+  };
+
+  while (!updates.empty()) {
+    // One voxel: the run of equal codes, with the flags its entries carry.
+    const std::uint64_t code = updates.peek() >> 1;
+    bool as_free = false, as_occupied = false;
+    while (!updates.empty() && (updates.peek() >> 1) == code) {
+      ((updates.pop() & 1) != 0 ? as_occupied : as_free) = true;
+    }
+    if (as_occupied && rule == UpdateRule::hit_wins) as_free = false;
+    // The published order: every miss of the scan before every hit, so a voxel's miss first.
+    if (as_free) {
+      ++counts.free;
+      update_voxel(code, miss);
+    }
+    if (as_occupied) {
+      ++counts.occupied;
+      update_voxel(code, hit);
+    }
   }
   return counts;
 }

@@ -34,12 +34,23 @@ struct SortedRun {
   const std::uint64_t* end;
 };
 
-// Applies the updates of `runs`, merged, to `tree`: an entry that appears twice (in one run or in
-// several, with either flag) counts once, occupied winning, as in octomap's computeUpdate.
-// Returns the number of distinct voxels updated as free and as occupied.
+// What a voxel that is both on a ray and a ray's end in one scan gets.
+enum class UpdateRule {
+  // A miss, then a hit: the published benchmark applies its whole free KeySet with
+  // updateNode(key, false), then its whole occupied KeySet with updateNode(key, true).
+  miss_then_hit,
+  // The hit only (octomap's computeUpdate drops such a voxel from the free set).
+  hit_wins,
+};
+
+// Applies the updates of `runs`, merged, to `tree`: an entry that appears twice with the same
+// flag (in one run or in several) counts once; a voxel with both flags is updated as `rule` says.
+// Returns the number of distinct voxels updated as free and as occupied (a voxel updated both
+// ways counts in both).
 struct UpdateCounts {
   std::size_t free = 0, occupied = 0;
 };
-UpdateCounts apply_sorted_updates(octomap::OcTree& tree, std::vector<SortedRun> runs);
+UpdateCounts apply_sorted_updates(octomap::OcTree& tree, std::vector<SortedRun> runs,
+                                  UpdateRule rule = UpdateRule::miss_then_hit);
 
 }  // namespace dynbench::octomap_method

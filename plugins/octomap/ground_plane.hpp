@@ -1,6 +1,8 @@
-// Ground estimation for Octomap w G / w GF: RANSAC fitting of a plane perpendicular to the world
-// z axis, as PCL's SACSegmentation (SACMODEL_PERPENDICULAR_PLANE, SAC_RANSAC, optimised
-// coefficients) does it in the published benchmark, plus octomap_server's plane-distance check.
+// Ground estimation for Octomap w G / w GF. The published benchmark's: PCL 1.13's
+// SACSegmentation (SACMODEL_PERPENDICULAR_PLANE, SAC_RANSAC, optimised coefficients) on a
+// scan's points, its one plane taken as the ground (pcl_perpendicular_plane below, reproduced
+// draw for draw and in PCL's float arithmetic). The alternative: octomap_server's check that the
+// plane lies at the base frame, trying further horizontal planes (fit_horizontal_plane).
 #pragma once
 
 #include <Eigen/Core>
@@ -44,7 +46,30 @@ std::optional<PlaneFit> fit_horizontal_plane(const std::vector<Eigen::Vector3f>&
                                              const std::vector<std::uint32_t>& candidates,
                                              const RansacSettings& settings);
 
+// PCL 1.13's SACSegmentation<pcl::PointXYZ> with SACMODEL_PERPENDICULAR_PLANE around +z and
+// SAC_RANSAC, setOptimizeCoefficients(true), the cloud being `points[candidates]` in that order:
+// the indices into `candidates` (ascending) of the points segment() returns as the plane's
+// inliers; empty when PCL finds none. It draws its samples as PCL does (boost::mt19937 seeded
+// 12345 per call, uniform_int over [0, INT_MAX], a partial Fisher-Yates shuffle of the indices
+// kept across draws), counts inliers strictly below the threshold in float, stops adaptively
+// after at most max_iterations + 1 models, refits by PCL's float covariance and eigen33 and
+// selects the inliers of the refit. `coefficients`, when given, gets the final (a, b, c, d).
+std::vector<std::uint32_t> pcl_perpendicular_plane(const std::vector<Eigen::Vector3f>& points,
+                                                   const std::vector<std::uint32_t>& candidates,
+                                                   const RansacSettings& settings,
+                                                   Eigen::Vector4f* coefficients = nullptr);
+
+enum class GroundMethod {
+  // The published benchmark: the one plane PCL's segmentation returns is the ground, wherever it
+  // is (its planeDistance is read but never used).
+  largest_plane,
+  // octomap_server's rule: a horizontal plane is the ground only near the base frame; others
+  // (roofs, platforms) are set aside and the next one is tried.
+  by_plane_distance,
+};
+
 struct GroundSettings {
+  GroundMethod method = GroundMethod::largest_plane;
   RansacSettings ransac;
   // octomap_server's groundFilterPlaneDistance: a horizontal plane is the ground only when the
   // base frame (the sensor origin lowered by the mount height) lies within this distance of it.
@@ -54,7 +79,8 @@ struct GroundSettings {
 };
 
 // Splits `points[candidates]` into ground and non-ground: is_ground[i] is set for the ground
-// inliers (i indexes `points`). The base frame is `sensor` lowered by `mount_height` along world
+// inliers (i indexes `points`). Fewer than min_points candidates: no ground. largest_plane: PCL's
+// plane, returned as a Plane (nullopt when none). by_plane_distance: the base frame is `sensor` lowered by `mount_height` along world
 // z; when the mount height is not known (nullopt) the first horizontal plane below the sensor is
 // taken (the caller then knows the mount height). Returns the ground plane, or nullopt (no point
 // is ground) when no horizontal plane passes the check.

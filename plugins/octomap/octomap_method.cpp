@@ -7,6 +7,7 @@
 #include <array>
 #include <cmath>
 #include <fstream>
+#include <iostream>
 #include <sstream>
 #include <stdexcept>
 #include <string>
@@ -56,6 +57,14 @@ Settings read_settings(const Params& params, Variant variant) {
   if (!(s.clamping_min < 0.5 && s.clamping_max > 0.5)) {
     params.reject("clamping_min", "must be below 0.5 and clamping_max above it");
   }
+  const std::string rule = params.get_string("update_rule", "miss_then_hit");
+  if (rule == "miss_then_hit") {
+    s.update_rule = UpdateRule::miss_then_hit;
+  } else if (rule == "hit_wins") {
+    s.update_rule = UpdateRule::hit_wins;
+  } else {
+    params.reject("update_rule", "must be \"miss_then_hit\" or \"hit_wins\", got \"" + rule + "\"");
+  }
   const std::int64_t threads = params.get_int("threads", s.threads);
   if (threads < 0 || threads > 256) params.reject("threads", "must be in [0, 256] (0: all cores)");
   s.threads = static_cast<int>(threads);
@@ -65,6 +74,14 @@ Settings read_settings(const Params& params, Variant variant) {
 
   if (variant == Variant::ground || variant == Variant::ground_filter) {
     s.estimate_ground = true;
+    const std::string method = params.get_string("ground_method", "largest_plane");
+    if (method == "largest_plane") {
+      s.ground.method = GroundMethod::largest_plane;
+    } else if (method == "plane_distance") {
+      s.ground.method = GroundMethod::by_plane_distance;
+    } else {
+      params.reject("ground_method", "must be \"largest_plane\" or \"plane_distance\", got \"" + method + "\"");
+    }
     s.ground.ransac.distance_threshold =
         read_positive(params, "ground_distance_threshold", s.ground.ransac.distance_threshold);
     s.ground.ransac.angle_threshold =
@@ -86,6 +103,14 @@ Settings read_settings(const Params& params, Variant variant) {
     s.outliers.mean_k = static_cast<int>(k);
     s.outliers.std_multiplier = params.get_double("sor_std_multiplier", s.outliers.std_multiplier);
     if (!std::isfinite(s.outliers.std_multiplier)) params.reject("sor_std_multiplier", "must be finite");
+    const std::string order = params.get_string("sor_parameters", "swapped");
+    if (order == "swapped") {
+      s.swap_outlier_parameters = true;
+    } else if (order == "as_configured") {
+      s.swap_outlier_parameters = false;
+    } else {
+      params.reject("sor_parameters", "must be \"swapped\" or \"as_configured\", got \"" + order + "\"");
+    }
   }
   return s;
 }
@@ -116,7 +141,7 @@ std::size_t OctomapRemover::shard_of(PackedKey key) const {
 
 std::vector<std::uint8_t> OctomapRemover::integrate(const std::vector<Eigen::Vector3f>& points,
                                                     const Eigen::Vector3d& origin,
-                                                    FrameProfile* profile) {
+                                                    FrameProfile* profile, bool* skipped) {
   FrameProfile local;
   FrameProfile& prof = profile ? *profile : local;
   prof = FrameProfile{};
@@ -125,11 +150,10 @@ std::vector<std::uint8_t> OctomapRemover::integrate(const std::vector<Eigen::Vec
   const octomap::point3d sensor(static_cast<float>(origin.x()), static_cast<float>(origin.y()),
                                 static_cast<float>(origin.z()));
   octomap::OcTreeKey origin_key;
+  if (skipped) *skipped = false;
   if (!geometry.coordToKeyChecked(sensor, origin_key)) {
-    std::ostringstream message;
-    message << "sensor origin (" << origin.x() << ", " << origin.y() << ", " << origin.z()
-            << ") is outside the octree's range at resolution " << settings_.resolution;
-    throw std::runtime_error(message.str());
+    if (skipped) *skipped = true;
+    return std::vector<std::uint8_t>(points.size(), kInvalid);
   }
 
   std::vector<std::uint8_t> roles(points.size(), kCast);
@@ -146,7 +170,9 @@ std::vector<std::uint8_t> OctomapRemover::integrate(const std::vector<Eigen::Vec
   Timer timer;
   if (settings_.filter_noise) {
     std::vector<std::uint8_t> keep(points.size(), 0);
-    prof.noise = remove_statistical_outliers(points, valid, settings_.outliers, keep);
+    const OutlierSettings filter =
+        settings_.swap_outlier_parameters ? swapped(settings_.outliers) : settings_.outliers;
+    prof.noise = remove_statistical_outliers(points, valid, filter, keep);
     std::vector<std::uint32_t> kept;
     kept.reserve(valid.size() - prof.noise);
     for (const std::uint32_t i : valid) {
@@ -198,7 +224,9 @@ std::vector<std::uint8_t> OctomapRemover::integrate(const std::vector<Eigen::Vec
       const octomap::point3d end(p.x(), p.y(), p.z());
       octomap::OcTreeKey end_key;
       if (!geometry.coordToKeyChecked(end, end_key)) {
-        roles[i] = kInvalid;
+        // No ray and no voxel; a ground point is output all the same (the published build adds
+        // its ground cloud to the map whole).
+        if (roles[i] == kCast) roles[i] = kInvalid;
         continue;
       }
       if (roles[i] == kCast) {
@@ -237,7 +265,7 @@ std::vector<std::uint8_t> OctomapRemover::integrate(const std::vector<Eigen::Vec
       add_run(free_[t * shards + s], 0);
       add_run(occupied_[t * shards + s], 1);
     }
-    const UpdateCounts done = apply_sorted_updates(*trees_[s], std::move(runs));
+    const UpdateCounts done = apply_sorted_updates(*trees_[s], std::move(runs), settings_.update_rule);
     occupied_cells[s] = done.occupied;
     free_cells[s] = done.free;
   }
@@ -318,12 +346,14 @@ void run_method(const RunArgs& args, const Params& params, Variant variant) {
     const Scan scan = read_scan(files[frame]);  // reading is not the method's time
     const Timer timer;
     const double cpu_start = process_cpu_seconds();
-    try {
-      roles.push_back(remover.integrate(scan.cloud.points, scan.viewpoint.translation, &profiles[frame]));
-      profiles[frame].cpu_s = process_cpu_seconds() - cpu_start;
-    } catch (const std::runtime_error& error) {
-      if (dynamic_cast<const FileError*>(&error)) throw;
-      throw FileError(scan.file, error.what());
+    bool skipped = false;
+    roles.push_back(remover.integrate(scan.cloud.points, scan.viewpoint.translation, &profiles[frame], &skipped));
+    profiles[frame].cpu_s = process_cpu_seconds() - cpu_start;
+    if (skipped) {
+      std::cerr << "warning: " << scan.file.string() << ": sensor origin (" << scan.viewpoint.translation.x()
+                << ", " << scan.viewpoint.translation.y() << ", " << scan.viewpoint.translation.z()
+                << ") is outside the octree's range at resolution " << settings.resolution
+                << "; scan skipped, its points removed (as the published build does)\n";
     }
     timings.push_back({frame, timer.seconds()});
     // A walk over every node: outside the timed part, and only when asked for.

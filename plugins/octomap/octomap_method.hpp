@@ -1,10 +1,12 @@
 // Octomap, Octomap w G and Octomap w GF (seed paper, Section III.C) on the real octomap library.
 //
 // Per scan (already in the world frame), rays are cast from the VIEWPOINT origin: the voxels a
-// ray passes are updated as free, its end voxel as occupied (occupied wins within one scan, as in
-// octomap's computeUpdate). After the last scan a point is kept when its voxel is occupied.
-// w G: a RANSAC ground plane per scan; its points only clear space (no hit) and are always kept.
-// w GF: statistical outlier removal first; the dropped points are neither cast nor kept.
+// ray passes are updated as free, its end voxel as occupied (a voxel that is both gets the miss,
+// then the hit, as the published benchmark applies its two key sets). After the last scan a point
+// is kept when its voxel is occupied.
+// w G: PCL's RANSAC plane per scan is the ground; its points only clear space (no hit) and are
+// always kept. w GF: statistical outlier removal first (with the published build's swapped
+// parameters); the dropped points are neither cast nor kept.
 //
 // Speed: the map is sharded over the threads (voxel columns of 6.4 m, checkerboard-like), each
 // shard an ordinary octomap::OcTree, so the tree updates run in parallel; the key rays are
@@ -23,6 +25,7 @@
 #include "dynbench/method_outputs.hpp"
 #include "dynbench/params.hpp"
 #include "dynbench/point_cloud.hpp"
+#include "batch_update.hpp"
 #include "dynbench/run_main.hpp"
 #include "flat_key_set.hpp"
 #include "ground_plane.hpp"
@@ -39,13 +42,15 @@ struct Settings {
   double prob_miss = 0.4;
   double clamping_min = 0.12;
   double clamping_max = 0.97;
+  UpdateRule update_rule = UpdateRule::miss_then_hit;
   // w G
   bool estimate_ground = false;
   GroundSettings ground;
   std::optional<double> mount_height;  // nullopt: measured on the first scan's ground plane
   // w GF
   bool filter_noise = false;
-  OutlierSettings outliers;
+  OutlierSettings outliers;        // as configured
+  bool swap_outlier_parameters = true;  // run the filter as the published build does (swapped)
   // Not tunable: how, not what.
   int threads = 0;         // 0: every core OpenMP may use
   int prune_interval = 5;  // prune the trees every n scans (memory only; results are identical)
@@ -60,7 +65,7 @@ enum PointRole : std::uint8_t {
   kCast = 0,     // ray-cast: kept when its voxel is occupied at the end
   kGround = 1,   // ground (w G, w GF): cleared space only, always kept
   kNoise = 2,    // dropped by the outlier filter (w GF): removed
-  kInvalid = 3,  // not finite, or outside the octree's key range: removed
+  kInvalid = 3,  // not finite, or outside the octree's key range (not ground): removed
 };
 
 // Where a scan's time went (seconds), and how much work it was.
@@ -76,9 +81,11 @@ class OctomapRemover {
   explicit OctomapRemover(const Settings& settings);
 
   // Integrates one scan (points in the world frame, `origin` the sensor position) and returns
-  // the role of each of its points. Throws std::runtime_error when the origin is outside the map.
+  // the role of each of its points. An origin outside the octree's range skips the scan, as the
+  // published build does (every point kInvalid; `skipped`, when given, is set).
   std::vector<std::uint8_t> integrate(const std::vector<Eigen::Vector3f>& points,
-                                      const Eigen::Vector3d& origin, FrameProfile* profile = nullptr);
+                                      const Eigen::Vector3d& origin, FrameProfile* profile = nullptr,
+                                      bool* skipped = nullptr);
 
   // After the scans: whether `point`'s voxel is occupied (unknown and free voxels are not).
   bool occupied(const Eigen::Vector3f& point) const;

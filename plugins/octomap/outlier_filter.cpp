@@ -7,6 +7,13 @@
 
 namespace dynbench::octomap_method {
 
+OutlierSettings swapped(const OutlierSettings& configured) {
+  OutlierSettings s;
+  s.mean_k = std::max(1, static_cast<int>(configured.std_multiplier));
+  s.std_multiplier = static_cast<double>(configured.mean_k);
+  return s;
+}
+
 std::size_t remove_statistical_outliers(const std::vector<Eigen::Vector3f>& points,
                                         const std::vector<std::uint32_t>& candidates,
                                         const OutlierSettings& settings,
@@ -21,19 +28,23 @@ std::size_t remove_statistical_outliers(const std::vector<Eigen::Vector3f>& poin
   for (const std::uint32_t i : candidates) cloud.push_back(points[i]);
   const std::vector<double> mean_distance = mean_neighbour_distances(cloud, k);
 
-  double sum = 0.0, sum_sq = 0.0;
-  for (const double d : mean_distance) {
-    sum += d;
-    sum_sq += d * d;
+  // PCL 1.13's StatisticalOutlierRemoval statistics, types included: each point's mean distance
+  // kept as a float, its square taken in float, the sums in double, the variance not clamped.
+  std::vector<float> distance(n);
+  double sum = 0.0, sq_sum = 0.0;
+  for (std::size_t i = 0; i < n; ++i) {
+    distance[i] = static_cast<float>(mean_distance[i]);
+    sum += distance[i];
+    sq_sum += distance[i] * distance[i];
   }
   const double nd = static_cast<double>(n);
   const double mean = sum / nd;
-  const double variance = std::max(0.0, (sum_sq - sum * sum / nd) / (nd - 1.0));
+  const double variance = (sq_sum - sum * sum / nd) / (nd - 1.0);
   const double threshold = mean + settings.std_multiplier * std::sqrt(variance);
 
   std::size_t dropped = 0;
   for (std::size_t i = 0; i < n; ++i) {
-    if (mean_distance[i] > threshold) {
+    if (distance[i] > threshold) {
       keep[candidates[i]] = 0;
       ++dropped;
     }

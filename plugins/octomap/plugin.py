@@ -9,7 +9,7 @@ from __future__ import annotations
 from dynbench import hookimpl
 from dynbench.harness.methods import MethodSpec, Parameter
 
-VERSION = "1"
+VERSION = "2"
 
 OCTOMAP_PARAMETERS = (
     Parameter("resolution", "float", 0.1, "voxel edge length of the octree (m)", range=(0.01, 10.0)),
@@ -22,12 +22,30 @@ OCTOMAP_PARAMETERS = (
 GROUND_PARAMETERS = (
     Parameter("ground_distance_threshold", "float", 0.04, "RANSAC inlier band of the ground plane (m)", range=(0.001, 1.0)),
     Parameter("ground_angle_threshold", "float", 0.15, "largest tilt of the ground plane from horizontal (rad)", range=(0.001, 1.5)),
-    Parameter("ground_plane_distance", "float", 0.15, "largest distance of the ground plane from the base frame (m)", range=(0.001, 10.0)),
+    Parameter("ground_plane_distance", "float", 0.15, "ground_method = plane_distance only (the published build reads it, never uses it): largest distance of the ground plane from the base frame (m)", range=(0.001, 10.0)),
 )
 
 FILTER_PARAMETERS = (
     Parameter("sor_mean_k", "int", 50, "neighbours of the statistical outlier removal's mean distance", range=(1, 10000)),
     Parameter("sor_std_multiplier", "float", 1.0, "outlier threshold: mean + this many standard deviations", range=(-10.0, 100.0)),
+)
+
+# How the published build does things (Kin-Zhang/octomap feat/benchmark b7bda79) against what it
+# meant to do; not tunable: each correction is a preset below (docs/methods/octomap.md).
+UPDATE_RULE = Parameter(
+    "update_rule", "str", "miss_then_hit",
+    "a voxel both on a ray and at a ray's end in one scan: a miss then a hit (published), or the hit only",
+    choices=("miss_then_hit", "hit_wins"), tunable=False,
+)
+GROUND_METHOD = Parameter(
+    "ground_method", "str", "largest_plane",
+    "ground: PCL's RANSAC plane wherever it is (published), or the horizontal plane at the base frame",
+    choices=("largest_plane", "plane_distance"), tunable=False,
+)
+SOR_PARAMETERS = Parameter(
+    "sor_parameters", "str", "swapped",
+    "the filter gets k = sor_std_multiplier and sor_mean_k sigma (published), or the parameters as named",
+    choices=("swapped", "as_configured"), tunable=False,
 )
 
 SETTING_PARAMETERS = (
@@ -43,11 +61,26 @@ GROUND_SETTING_PARAMETERS = (
 
 _COMMON = dict(version=VERSION, offline=False, output="cleaned_map", timeout_s=7200)
 
+#: Corrections of the published build's quirks, each alone, and all together (`corrected`: the
+#: behaviour dynbench had before it reproduced the published build).
+OCTOMAP_PRESETS = {"hit_wins": {"update_rule": "hit_wins"}, "corrected": {"update_rule": "hit_wins"}}
+OCTOMAP_G_PRESETS = {
+    "hit_wins": {"update_rule": "hit_wins"},
+    "ground_by_plane_distance": {"ground_method": "plane_distance"},
+    "corrected": {"update_rule": "hit_wins", "ground_method": "plane_distance"},
+}
+OCTOMAP_GF_PRESETS = {
+    **{k: v for k, v in OCTOMAP_G_PRESETS.items() if k != "corrected"},
+    "sor_as_configured": {"sor_parameters": "as_configured"},
+    "corrected": {"update_rule": "hit_wins", "ground_method": "plane_distance", "sor_parameters": "as_configured"},
+}
+
 OCTOMAP = MethodSpec(
     name="octomap",
     description="Octomap occupancy mapping (Hornung et al.): points in occupied voxels are kept.",
     command=("{bin}/dynbench_octomap", "{seq}", "{params}", "{out}"),
-    parameters=OCTOMAP_PARAMETERS + SETTING_PARAMETERS,
+    parameters=OCTOMAP_PARAMETERS + (UPDATE_RULE,) + SETTING_PARAMETERS,
+    presets=OCTOMAP_PRESETS,
     **_COMMON,
 )
 
@@ -55,7 +88,9 @@ OCTOMAP_G = MethodSpec(
     name="octomap_g",
     description="Octomap w G: RANSAC ground points only clear space and are always kept.",
     command=("{bin}/dynbench_octomap_g", "{seq}", "{params}", "{out}"),
-    parameters=OCTOMAP_PARAMETERS + GROUND_PARAMETERS + SETTING_PARAMETERS + GROUND_SETTING_PARAMETERS,
+    parameters=OCTOMAP_PARAMETERS + GROUND_PARAMETERS + (UPDATE_RULE, GROUND_METHOD) + SETTING_PARAMETERS
+    + GROUND_SETTING_PARAMETERS,
+    presets=OCTOMAP_G_PRESETS,
     **_COMMON,
 )
 
@@ -63,8 +98,9 @@ OCTOMAP_GF = MethodSpec(
     name="octomap_gf",
     description="Octomap w GF: statistical outlier removal, then Octomap w G; dropped noise is removed.",
     command=("{bin}/dynbench_octomap_gf", "{seq}", "{params}", "{out}"),
-    parameters=OCTOMAP_PARAMETERS + GROUND_PARAMETERS + FILTER_PARAMETERS + SETTING_PARAMETERS
-    + GROUND_SETTING_PARAMETERS,
+    parameters=OCTOMAP_PARAMETERS + GROUND_PARAMETERS + FILTER_PARAMETERS
+    + (UPDATE_RULE, GROUND_METHOD, SOR_PARAMETERS) + SETTING_PARAMETERS + GROUND_SETTING_PARAMETERS,
+    presets=OCTOMAP_GF_PRESETS,
     **_COMMON,
 )
 

@@ -53,13 +53,17 @@ TEST(RadixSort, SortsAKeySetsKeysInItsOwnTable) {
   }
 }
 
-// The batched update leaves exactly the tree that octomap's own updateNode() leaves, over scans
-// that clamp, prune and expand voxels again.
-TEST(ApplySortedUpdates, SameTreeAsOctomapsUpdateNode) {
+// The batched update leaves exactly the voxels octomap's own updateNode() leaves, over scans
+// that clamp, prune and expand voxels again. The reference for miss_then_hit is the published
+// benchmark's loop verbatim in kind: every free key with updateNode(key, false) (lazy_eval off),
+// then every occupied key with updateNode(key, true), pruned after every scan; the batched trees
+// are pruned every third scan only (pruning changes no voxel's value).
+void expect_same_voxels_as_update_node(UpdateRule rule) {
   octomap::OcTree reference(0.1), batched(0.1), merged(0.1);
   std::mt19937 rng(4);
   std::uniform_int_distribution<int> coordinate(32768 - 12, 32768 + 12);
   std::bernoulli_distribution hit(0.3);
+  std::size_t both_total = 0;
   for (int scan = 0; scan < 30; ++scan) {
     octomap::KeySet free_cells, occupied_cells;
     for (int i = 0; i < 3000; ++i) {
@@ -73,17 +77,26 @@ TEST(ApplySortedUpdates, SameTreeAsOctomapsUpdateNode) {
     if (scan % 7 == 6) occupied_cells.insert(octomap::OcTreeKey(32770, 32770, 32770));
 
     std::vector<std::uint64_t> updates, scratch;
+    std::size_t in_both_sets = 0;
     for (const auto& key : free_cells) {
       updates.push_back(morton_code(pack(key)) << 1);
-      if (!occupied_cells.count(key)) reference.updateNode(key, false, true);
+      in_both_sets += occupied_cells.count(key);
     }
-    for (const auto& key : occupied_cells) {
-      updates.push_back((morton_code(pack(key)) << 1) | 1);
-      reference.updateNode(key, true, true);
+    for (const auto& key : occupied_cells) updates.push_back((morton_code(pack(key)) << 1) | 1);
+    both_total += in_both_sets;
+    if (rule == UpdateRule::miss_then_hit) {
+      for (const auto& key : free_cells) reference.updateNode(key, false);
+      for (const auto& key : occupied_cells) reference.updateNode(key, true);
+    } else {
+      for (const auto& key : free_cells) {
+        if (!occupied_cells.count(key)) reference.updateNode(key, false, true);
+      }
+      for (const auto& key : occupied_cells) reference.updateNode(key, true, true);
     }
     scratch.resize(updates.size());
     const std::uint64_t* sorted_updates = radix_sort(updates.data(), scratch.data(), updates.size());
-    const UpdateCounts counts = apply_sorted_updates(batched, {{sorted_updates, sorted_updates + updates.size()}});
+    const UpdateCounts counts =
+        apply_sorted_updates(batched, {{sorted_updates, sorted_updates + updates.size()}}, rule);
 
     // The same updates as the octomap method makes them: free keys spread over two threads'
     // sets (some in both), occupied keys in a third, each sorted where it is, merged in the pass.
@@ -104,21 +117,25 @@ TEST(ApplySortedUpdates, SameTreeAsOctomapsUpdateNode) {
       const std::uint64_t* sorted = radix_sort(set->table(), set->table() + n, n);
       runs.push_back({sorted, sorted + n});
     }
-    const UpdateCounts merged_counts = apply_sorted_updates(merged, runs);
+    const UpdateCounts merged_counts = apply_sorted_updates(merged, runs, rule);
     EXPECT_EQ(merged_counts.free, counts.free);
     EXPECT_EQ(merged_counts.occupied, counts.occupied);
-    std::size_t expected_free = 0;
-    for (const auto& key : free_cells) expected_free += occupied_cells.count(key) == 0;
+    const std::size_t expected_free =
+        rule == UpdateRule::miss_then_hit ? free_cells.size() : free_cells.size() - in_both_sets;
     EXPECT_EQ(counts.free, expected_free);
     EXPECT_EQ(counts.occupied, occupied_cells.size());
+    if (rule == UpdateRule::miss_then_hit) reference.prune();
     if (scan % 3 == 2) {
-      reference.prune();
+      if (rule == UpdateRule::hit_wins) reference.prune();
       batched.prune();
       merged.prune();
     }
   }
-  EXPECT_EQ(reference.size(), batched.size());
-  EXPECT_EQ(reference.size(), merged.size());
+  EXPECT_GT(both_total, 1000u);  // the rules differ on these
+  if (rule == UpdateRule::hit_wins) {
+    EXPECT_EQ(reference.size(), batched.size());
+    EXPECT_EQ(reference.size(), merged.size());
+  }
   std::size_t compared = 0;
   for (int x = 32768 - 13; x <= 32768 + 13; ++x)
     for (int y = 32768 - 13; y <= 32768 + 13; ++y)
@@ -136,6 +153,24 @@ TEST(ApplySortedUpdates, SameTreeAsOctomapsUpdateNode) {
         }
       }
   EXPECT_GT(compared, 10000u);
+}
+
+TEST(ApplySortedUpdates, MissThenHitIsThePublishedLoop) { expect_same_voxels_as_update_node(UpdateRule::miss_then_hit); }
+
+TEST(ApplySortedUpdates, HitWinsIsOctomapsComputeUpdate) { expect_same_voxels_as_update_node(UpdateRule::hit_wins); }
+
+// A voxel on a ray and at a ray's end in its first scan: a miss then a hit leaves log(0.4/0.6) +
+// log(0.7/0.3) (occupied); the hit alone leaves log(0.7/0.3).
+TEST(ApplySortedUpdates, RulesDifferOnAVoxelInBothSets) {
+  for (const UpdateRule rule : {UpdateRule::miss_then_hit, UpdateRule::hit_wins}) {
+    octomap::OcTree tree(0.1);
+    const PackedKey key = pack(octomap::OcTreeKey(32768, 32768, 32768));
+    std::vector<std::uint64_t> updates{morton_code(key) << 1, (morton_code(key) << 1) | 1};
+    apply_sorted_updates(tree, {{updates.data(), updates.data() + 2}}, rule);
+    const float expected = rule == UpdateRule::miss_then_hit ? tree.getProbMissLog() + tree.getProbHitLog()
+                                                              : tree.getProbHitLog();
+    EXPECT_EQ(tree.search(unpack(key))->getLogOdds(), expected);
+  }
 }
 
 }  // namespace

@@ -1,5 +1,6 @@
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <random>
 
@@ -90,6 +91,7 @@ TEST(SegmentGround, SkipsHorizontalPlanesAwayFromTheBase) {
   const Eigen::Vector3d sensor(0, 0, 1.73);
 
   GroundSettings settings;
+  settings.method = GroundMethod::by_plane_distance;
   std::vector<std::uint8_t> ground(points.size(), 0);
   const auto plane = segment_ground(points, all_indices(points.size()), sensor, 1.73, settings, ground);
   ASSERT_TRUE(plane.has_value());
@@ -109,6 +111,79 @@ TEST(SegmentGround, SkipsHorizontalPlanesAwayFromTheBase) {
   std::fill(ground.begin(), ground.end(), 0);
   EXPECT_FALSE(segment_ground(points, all_indices(points.size()), sensor, 1.2, settings, ground).has_value());
   EXPECT_EQ(std::count(ground.begin(), ground.end(), 1), 0);
+}
+
+// The published build's rule: PCL's one plane is the ground wherever it lies, here the ceiling
+// (the most points), whatever the mount height says.
+TEST(SegmentGround, LargestPlaneTakesPclsPlaneWhereverItIs) {
+  std::mt19937 rng(11);
+  std::vector<Eigen::Vector3f> points;
+  add_patch(points, rng, 4000, {0, 0, 0.8f}, 15, 0, 0.005f);
+  add_patch(points, rng, 2000, {0, 0, 0.0f}, 15, 0, 0.005f);
+  add_patch(points, rng, 5000, {0, 0, 4.0f}, 15, 0, 0.005f);
+  GroundSettings settings;  // largest_plane by default
+  std::vector<std::uint8_t> ground(points.size(), 0);
+  const auto plane = segment_ground(points, all_indices(points.size()), {0, 0, 1.73}, 1.73, settings, ground);
+  ASSERT_TRUE(plane.has_value());
+  EXPECT_NEAR(plane->height_at(0, 0), 4.0, 0.005);
+  for (std::size_t i = 0; i < points.size(); ++i) ASSERT_EQ(ground[i], i >= 6000 ? 1 : 0) << i;
+
+  // Fewer than 50 points: no segmentation at all.
+  std::vector<std::uint8_t> none(points.size(), 0);
+  EXPECT_FALSE(segment_ground(points, {0, 1, 2, 3, 4, 5}, {0, 0, 1.73}, 1.73, settings, none).has_value());
+  EXPECT_EQ(std::count(none.begin(), none.end(), 1), 0);
+}
+
+// PCL's inlier test is strict, in float, on the refit plane: on the plane z = 0 with a pair of
+// points at exactly +-threshold (in float) and a pair just inside (each pair at one x, y, so the
+// refit stays exactly z = 0), only the pair inside are inliers.
+TEST(PclPerpendicularPlane, StrictFloatThresholdOnTheRefitPlane) {
+  std::vector<Eigen::Vector3f> points;
+  for (int x = 0; x < 20; ++x)
+    for (int y = 0; y < 20; ++y) points.emplace_back(0.5f * x, 0.5f * y, 0.0f);
+  const float band = 0.04f, inside = std::nextafter(band, 0.0f);
+  points.emplace_back(1.0f, 1.0f, band);
+  points.emplace_back(1.0f, 1.0f, -band);
+  points.emplace_back(1.5f, 1.0f, inside);
+  points.emplace_back(1.5f, 1.0f, -inside);
+  RansacSettings settings;
+  settings.distance_threshold = static_cast<double>(band);
+  Eigen::Vector4f c;
+  const auto inliers = pcl_perpendicular_plane(points, all_indices(points.size()), settings, &c);
+  EXPECT_EQ(std::abs(c[2]), 1.0f);
+  EXPECT_EQ(c[3], 0.0f);
+  ASSERT_EQ(inliers.size(), 402u);
+  EXPECT_EQ(inliers[399], 399u);
+  EXPECT_EQ(inliers[400], 402u);
+  EXPECT_EQ(inliers[401], 403u);
+}
+
+// Repeatable (PCL's fixed seed, fresh per call), and the same whatever lies outside the cloud.
+TEST(PclPerpendicularPlane, FixedSeedPerCallAndOnlyTheCandidates) {
+  std::mt19937 rng(5);
+  std::vector<Eigen::Vector3f> points;
+  add_patch(points, rng, 3000, {0, 0, -1.7f}, 20, 0.05f, 0.02f);
+  std::uniform_real_distribution<float> u(-10, 10);
+  for (int i = 0; i < 3000; ++i) points.emplace_back(u(rng), u(rng), u(rng));
+  std::vector<std::uint32_t> candidates = all_indices(points.size());
+  Eigen::Vector4f a, b;
+  const auto first = pcl_perpendicular_plane(points, candidates, RansacSettings{}, &a);
+  const auto second = pcl_perpendicular_plane(points, candidates, RansacSettings{}, &b);
+  EXPECT_EQ(first, second);
+  EXPECT_EQ(a, b);
+  EXPECT_GT(first.size(), 2900u);
+  // The same cloud behind a different index list into a larger array: the same answer.
+  std::vector<Eigen::Vector3f> padded(points.size() * 2, Eigen::Vector3f(1e3f, 1e3f, 1e3f));
+  std::vector<std::uint32_t> spread;
+  for (std::uint32_t i = 0; i < points.size(); ++i) {
+    padded[2 * i + 1] = points[i];
+    spread.push_back(2 * i + 1);
+  }
+  EXPECT_EQ(pcl_perpendicular_plane(padded, spread, RansacSettings{}), first);
+  // A slope beyond the angle: PCL's isModelValid rejects every model, so no plane.
+  std::vector<Eigen::Vector3f> steep;
+  add_patch(steep, rng, 2000, {0, 0, 0}, 10, 0.4f, 0.01f);
+  EXPECT_TRUE(pcl_perpendicular_plane(steep, all_indices(steep.size()), RansacSettings{}).empty());
 }
 
 }  // namespace

@@ -1,5 +1,6 @@
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 
 #include "octomap_method.hpp"
@@ -32,32 +33,43 @@ TEST(OctomapRemover, AnObjectSeenThroughLaterIsFreedTheWallStays) {
 }
 
 TEST(OctomapRemover, OneHitOutweighsNothingAndRolesAreReported) {
-  Settings settings;
-  settings.threads = 2;
-  OctomapRemover remover(settings);
-  std::vector<Eigen::Vector3f> points = wall(10.0f);
-  points.emplace_back(std::nanf(""), 0.0f, 0.0f);
-  FrameProfile profile;
-  const auto roles = remover.integrate(points, Eigen::Vector3d::Zero(), &profile);
-  EXPECT_EQ(roles.back(), kInvalid);
-  EXPECT_EQ(std::count(roles.begin(), roles.end(), kCast), 441);
-  EXPECT_EQ(profile.occupied_cells, 441u);
-  // The union of octomap's own key rays, less the hit voxels.
+  // The union of octomap's own key rays; the free updates are all of it (miss_then_hit) or it
+  // less the hit voxels (hit_wins).
   octomap::OcTree reference(0.1);
-  octomap::KeySet expected;
+  octomap::KeySet all;
   octomap::KeyRay ray;
   for (const auto& p : wall(10.0f)) {
     ASSERT_TRUE(reference.computeRayKeys({0, 0, 0}, {p.x(), p.y(), p.z()}, ray));
-    expected.insert(ray.begin(), ray.end());
+    all.insert(ray.begin(), ray.end());
   }
-  for (const auto& p : wall(10.0f)) expected.erase(reference.coordToKey(p.x(), p.y(), p.z()));
-  EXPECT_EQ(profile.free_cells, expected.size());
-  EXPECT_TRUE(remover.occupied({10.0f, 0.05f, 0.05f}));
+  octomap::KeySet less_hits = all;
+  for (const auto& p : wall(10.0f)) less_hits.erase(reference.coordToKey(p.x(), p.y(), p.z()));
+  for (const UpdateRule rule : {UpdateRule::miss_then_hit, UpdateRule::hit_wins}) {
+    Settings settings;
+    settings.threads = 2;
+    settings.update_rule = rule;
+    OctomapRemover remover(settings);
+    std::vector<Eigen::Vector3f> points = wall(10.0f);
+    points.emplace_back(std::nanf(""), 0.0f, 0.0f);
+    FrameProfile profile;
+    const auto roles = remover.integrate(points, Eigen::Vector3d::Zero(), &profile);
+    EXPECT_EQ(roles.back(), kInvalid);
+    EXPECT_EQ(std::count(roles.begin(), roles.end(), kCast), 441);
+    EXPECT_EQ(profile.occupied_cells, 441u);
+    EXPECT_EQ(profile.free_cells, (rule == UpdateRule::miss_then_hit ? all : less_hits).size());
+    EXPECT_TRUE(remover.occupied({10.0f, 0.05f, 0.05f}));
+  }
 }
 
-TEST(OctomapRemover, OriginOutsideTheMapIsAnError) {
+// The published build skips such a scan (its points never reach the map).
+TEST(OctomapRemover, OriginOutsideTheMapSkipsTheScan) {
   OctomapRemover remover(Settings{});
-  EXPECT_THROW(remover.integrate(wall(1.0f), Eigen::Vector3d(1e6, 0, 0)), std::runtime_error);
+  bool skipped = false;
+  const auto roles = remover.integrate(wall(1.0f), Eigen::Vector3d(1e6, 0, 0), nullptr, &skipped);
+  EXPECT_TRUE(skipped);
+  EXPECT_EQ(static_cast<std::size_t>(std::count(roles.begin(), roles.end(), kInvalid)), roles.size());
+  remover.integrate(wall(1.0f), Eigen::Vector3d::Zero(), nullptr, &skipped);
+  EXPECT_FALSE(skipped);
 }
 
 }  // namespace

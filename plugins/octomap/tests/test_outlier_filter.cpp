@@ -10,10 +10,10 @@
 namespace dynbench::octomap_method {
 namespace {
 
-// PCL's definition, by brute force.
+// PCL's definition (its float / double types), by brute force.
 std::vector<std::uint8_t> reference(const std::vector<Eigen::Vector3f>& points, int k, double multiplier) {
   const std::size_t n = points.size();
-  std::vector<double> mean(n);
+  std::vector<float> mean(n);
   for (std::size_t i = 0; i < n; ++i) {
     std::vector<double> d;
     for (std::size_t j = 0; j < n; ++j) {
@@ -22,10 +22,10 @@ std::vector<std::uint8_t> reference(const std::vector<Eigen::Vector3f>& points, 
     std::partial_sort(d.begin(), d.begin() + k, d.end());
     double sum = 0;
     for (int j = 0; j < k; ++j) sum += d[j];
-    mean[i] = sum / k;
+    mean[i] = static_cast<float>(sum / k);
   }
   double s = 0, sq = 0;
-  for (double m : mean) s += m, sq += m * m;
+  for (const float m : mean) s += m, sq += m * m;
   const double mu = s / n, sigma = std::sqrt((sq - s * s / n) / (n - 1.0));
   std::vector<std::uint8_t> keep(n);
   for (std::size_t i = 0; i < n; ++i) keep[i] = mean[i] <= mu + multiplier * sigma;
@@ -52,7 +52,7 @@ TEST(StatisticalOutlierRemoval, MatchesTheDefinitionOnRandomData) {
   std::normal_distribution<float> g(0, 1);
   std::vector<Eigen::Vector3f> points;
   for (int i = 0; i < 600; ++i) points.emplace_back(g(rng), g(rng), 0.3f * g(rng));
-  for (const auto& [k, multiplier] : {std::pair{50, 1.0}, std::pair{8, 0.5}, std::pair{20, 2.0}}) {
+  for (const auto& [k, multiplier] : {std::pair{50, 1.0}, std::pair{8, 0.5}, std::pair{20, 2.0}, std::pair{1, 3.0}}) {
     std::vector<std::uint8_t> keep(points.size(), 0);
     const std::size_t dropped = remove_statistical_outliers(points, all_indices(points.size()), {k, multiplier}, keep);
     const auto expected = reference(points, k, multiplier);
@@ -67,6 +67,27 @@ TEST(StatisticalOutlierRemoval, OnlyTouchesTheCandidatesAndKeepsSmallClouds) {
   std::vector<std::uint8_t> keep(3, 9);
   EXPECT_EQ(remove_statistical_outliers(points, {0, 2}, {}, keep), 0u);  // 2 <= k: kept whole
   EXPECT_EQ(keep, (std::vector<std::uint8_t>{1, 9, 1}));
+}
+
+// The published w GF's settings: its 50 / 1.0 become k = 1 and 50 sigma. One far point among n
+// is at most about sqrt(n) sigma out, so only a scan of thousands of points loses any: here the
+// farthest, while a point 4 m off the cluster stays.
+TEST(StatisticalOutlierRemoval, SwappedParametersAreThePublishedOnes) {
+  const OutlierSettings published = swapped(OutlierSettings{50, 1.0});
+  EXPECT_EQ(published.mean_k, 1);
+  EXPECT_EQ(published.std_multiplier, 50.0);
+  EXPECT_EQ(swapped(OutlierSettings{50, 0.5}).mean_k, 1);  // k is at least 1
+  std::vector<Eigen::Vector3f> points;
+  for (int x = 0; x < 20; ++x)
+    for (int y = 0; y < 20; ++y)
+      for (int z = 0; z < 10; ++z) points.emplace_back(0.1f * x, 0.1f * y, 0.1f * z);
+  points.emplace_back(500.0f, 0.0f, 0.0f);  // 500 m from anything: beyond mean + 50 sigma
+  points.emplace_back(6.0f, 0.0f, 0.0f);    // 4 m from the cluster: within it
+  std::vector<std::uint8_t> keep(points.size(), 7);
+  EXPECT_EQ(remove_statistical_outliers(points, all_indices(points.size()), published, keep), 1u);
+  EXPECT_EQ(keep[4000], 0);
+  EXPECT_EQ(keep[4001], 1);
+  EXPECT_EQ(keep, reference(points, 1, 50.0));
 }
 
 }  // namespace
