@@ -145,15 +145,20 @@ def test_noise_filter_drops_isolated_noise_before_ray_casting(tmp_path):
     is_noise = np.concatenate([np.r_[np.zeros(len(s) - len(noise), bool), np.ones(len(noise), bool)] for s in scans])
     seq = write(tmp_path, scans, origins)
     run("octomap_g", seq, tmp_path / "g", "profile = true")
-    run("octomap_gf", seq, tmp_path / "gf", "profile = true")
-    g, gf = labels_of(tmp_path / "g"), labels_of(tmp_path / "gf")
+    run("octomap_gf", seq, tmp_path / "gf", 'profile = true\nsor_parameters = "as_configured"')
+    run("octomap_gf", seq, tmp_path / "published", "profile = true")
+    g, gf, published = labels_of(tmp_path / "g"), labels_of(tmp_path / "gf"), labels_of(tmp_path / "published")
     # w G keeps the noise (each noise point is a hit nothing passes through later).
     assert (g[is_noise] == 0).all()
-    # w GF drops it as outliers: removed, and never ray-cast.
+    # w GF with k = 50, 1.0 sigma drops it as outliers: removed, and never ray-cast.
     assert (gf[is_noise] == 1).all()
     profile = np.genfromtxt(tmp_path / "gf" / "profile.csv", delimiter=",", names=True)
     assert (profile["noise"] >= len(noise)).all()
     assert (np.genfromtxt(tmp_path / "g" / "profile.csv", delimiter=",", names=True)["noise"] == 0).all()
+    # The published w GF (k = 1, 50 sigma: its parameters swapped) drops none of it here: the
+    # same labels as w G.
+    assert (np.genfromtxt(tmp_path / "published" / "profile.csv", delimiter=",", names=True)["noise"] == 0).all()
+    np.testing.assert_array_equal(published, g)
 
 
 def test_threads_and_pruning_do_not_change_the_result(tmp_path):
@@ -193,10 +198,14 @@ def test_bad_parameters_exit_1_naming_the_file(params, message, tmp_path):
     assert result.stderr.startswith("error: ") and "out.toml" in result.stderr and message in result.stderr
 
 
-def test_sensor_origin_outside_the_map_is_an_error(tmp_path):
-    seq = write(tmp_path, [grid(10.05, CELL, CELL)], [(1e5, 0.0, 0.0)])
-    result = run("octomap", seq, tmp_path / "out", expect_ok=False)
-    assert result.returncode == 1 and "000000.pcd" in result.stderr and "outside the octree" in result.stderr
+def test_a_scan_whose_origin_is_outside_the_map_is_skipped(tmp_path):
+    """As the published build does: a warning, and that scan's points are not in the map."""
+    wall = grid(10.05, CELL, CELL)
+    seq = write(tmp_path, [wall, wall], [(1e5, 0.0, 0.0), (0.0, 0.0, 0.0)])
+    result = run("octomap", seq, tmp_path / "out")
+    assert "000000.pcd" in result.stderr and "outside the octree" in result.stderr and "skipped" in result.stderr
+    labels = labels_of(tmp_path / "out")
+    assert (labels[: len(wall)] == 1).all() and (labels[len(wall):] == 0).all()
 
 
 def test_specs_match_table_ii():
@@ -207,8 +216,11 @@ def test_specs_match_table_ii():
     assert gf["clamping_min"] == 0.12 and gf["clamping_max"] == 0.97
     assert gf["ground_distance_threshold"] == 0.04 and gf["ground_angle_threshold"] == 0.15
     assert gf["ground_plane_distance"] == 0.15
-    # Not swapped, unlike the published build: k = 50 neighbours, 1.0 standard deviations.
+    # As the published config names them (k = 50 neighbours, 1.0 standard deviations); the
+    # published build swaps them when it sets up the filter, and so does the default here.
     assert gf["sor_mean_k"] == 50 and gf["sor_std_multiplier"] == 1.0
+    assert gf["sor_parameters"] == "swapped" and gf["update_rule"] == "miss_then_hit"
+    assert gf["ground_method"] == "largest_plane" and gf["parameter_precision"] == "float"
     assert all(not spec.offline and spec.output == "cleaned_map" for spec in METHODS)
 
 
@@ -235,3 +247,47 @@ def test_binaries_load_the_scalable_allocator(method):
     dynamic = subprocess.run(["readelf", "--dynamic", str(binary(method))], capture_output=True, text=True, check=True)
     needed = [line for line in dynamic.stdout.splitlines() if "(NEEDED)" in line]
     assert any("libtbbmalloc_proxy.so" in line for line in needed), needed
+
+
+def test_presets_are_the_corrections_and_corrected_is_all_of_them():
+    """Each preset undoes one published quirk (docs/methods/octomap.md); `corrected` undoes all
+    of a method's, and every preset value is a legal choice of its parameter."""
+    by_name = {spec.name: spec for spec in METHODS}
+    assert set(by_name["octomap"].presets) == {"hit_wins", "double_parameters", "corrected"}
+    assert set(by_name["octomap_g"].presets) == {"hit_wins", "double_parameters", "ground_by_plane_distance", "corrected"}
+    assert set(by_name["octomap_gf"].presets) == {
+        "hit_wins", "double_parameters", "ground_by_plane_distance", "sor_as_configured", "corrected"}
+    for spec in METHODS:
+        merged = {}
+        for name, values in spec.presets.items():
+            if name != "corrected":
+                assert len(values) == 1, name
+                merged.update(values)
+        assert spec.presets["corrected"] == merged, spec.name
+        params = {p.name: p for p in spec.parameters}
+        for key, value in merged.items():
+            assert value in params[key].choices and value != params[key].default, (spec.name, key)
+
+
+def test_hit_wins_leaves_out_the_free_updates_of_hit_voxels(tmp_path):
+    """Grazing ground rays pass through voxels other rays end in: the published rule updates
+    those as free too (then as occupied), hit_wins only as occupied."""
+    scans, origins, _ = ground_scene(np.random.default_rng(3), frames=3)
+    seq = write(tmp_path, scans, origins)
+    run("octomap", seq, tmp_path / "published", "profile = true")
+    run("octomap", seq, tmp_path / "hit_wins", 'profile = true\nupdate_rule = "hit_wins"')
+    published = np.genfromtxt(tmp_path / "published" / "profile.csv", delimiter=",", names=True)
+    hit_wins = np.genfromtxt(tmp_path / "hit_wins" / "profile.csv", delimiter=",", names=True)
+    assert (published["free_cells"] > hit_wins["free_cells"]).all()
+    np.testing.assert_array_equal(published["occupied_cells"], hit_wins["occupied_cells"])
+
+
+def test_the_resolution_is_held_in_float_unless_double_parameters(tmp_path):
+    """0.1 as a float is 0.100000001490116...: x = 1.0 is in voxel 9 of that octree, in voxel 10
+    of the exact one, so the ray from the origin to it passes 9 free voxels, not 10."""
+    seq = write(tmp_path, [np.array([[1.0, 0.05, 0.05]])], [(0.0, 0.0, 0.0)])
+    free = {}
+    for precision in ("float", "double"):
+        run("octomap", seq, tmp_path / precision, f'profile = true\nparameter_precision = "{precision}"')
+        free[precision] = np.genfromtxt(tmp_path / precision / "profile.csv", delimiter=",", names=True)["free_cells"]
+    assert float(free["float"]) == 9 and float(free["double"]) == 10

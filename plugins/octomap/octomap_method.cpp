@@ -47,11 +47,22 @@ constexpr unsigned kShardColumnBits = 6;
 
 Settings read_settings(const Params& params, Variant variant) {
   Settings s;
-  s.resolution = read_positive(params, "resolution", s.resolution);
-  s.prob_hit = read_probability(params, "prob_hit", s.prob_hit);
-  s.prob_miss = read_probability(params, "prob_miss", s.prob_miss);
-  s.clamping_min = read_probability(params, "clamping_min", s.clamping_min);
-  s.clamping_max = read_probability(params, "clamping_max", s.clamping_max);
+  const std::string precision = params.get_string("parameter_precision", "float");
+  if (precision != "float" && precision != "double") {
+    params.reject("parameter_precision", "must be \"float\" or \"double\", got \"" + precision + "\"");
+  }
+  // The published build holds its configuration in floats: a resolution of 0.1 is the octree's
+  // 0.100000001490116..., which moves the voxel boundaries (and decides a few points per
+  // fixture); the other values round too.
+  const bool as_float = precision == "float";
+  const auto stored = [as_float](double value) {
+    return as_float ? static_cast<double>(static_cast<float>(value)) : value;
+  };
+  s.resolution = stored(read_positive(params, "resolution", s.resolution));
+  s.prob_hit = stored(read_probability(params, "prob_hit", s.prob_hit));
+  s.prob_miss = stored(read_probability(params, "prob_miss", s.prob_miss));
+  s.clamping_min = stored(read_probability(params, "clamping_min", s.clamping_min));
+  s.clamping_max = stored(read_probability(params, "clamping_max", s.clamping_max));
   if (!(s.prob_hit > 0.5)) params.reject("prob_hit", "must be above 0.5 (a hit raises occupancy)");
   if (!(s.prob_miss < 0.5)) params.reject("prob_miss", "must be below 0.5 (a miss lowers occupancy)");
   if (!(s.clamping_min < 0.5 && s.clamping_max > 0.5)) {
@@ -83,13 +94,13 @@ Settings read_settings(const Params& params, Variant variant) {
       params.reject("ground_method", "must be \"largest_plane\" or \"plane_distance\", got \"" + method + "\"");
     }
     s.ground.ransac.distance_threshold =
-        read_positive(params, "ground_distance_threshold", s.ground.ransac.distance_threshold);
+        stored(read_positive(params, "ground_distance_threshold", s.ground.ransac.distance_threshold));
     s.ground.ransac.angle_threshold =
-        read_positive(params, "ground_angle_threshold", s.ground.ransac.angle_threshold);
+        stored(read_positive(params, "ground_angle_threshold", s.ground.ransac.angle_threshold));
     if (s.ground.ransac.angle_threshold >= M_PI / 2) {
       params.reject("ground_angle_threshold", "must be below pi/2");
     }
-    s.ground.plane_distance = read_positive(params, "ground_plane_distance", s.ground.plane_distance);
+    s.ground.plane_distance = stored(read_positive(params, "ground_plane_distance", s.ground.plane_distance));
     const std::int64_t iterations = params.get_int("ransac_max_iterations", s.ground.ransac.max_iterations);
     if (iterations < 1 || iterations > 1000000) params.reject("ransac_max_iterations", "must be in [1, 1e6]");
     s.ground.ransac.max_iterations = static_cast<int>(iterations);
@@ -101,7 +112,7 @@ Settings read_settings(const Params& params, Variant variant) {
     const std::int64_t k = params.get_int("sor_mean_k", s.outliers.mean_k);
     if (k < 1 || k > 10000) params.reject("sor_mean_k", "must be in [1, 10000]");
     s.outliers.mean_k = static_cast<int>(k);
-    s.outliers.std_multiplier = params.get_double("sor_std_multiplier", s.outliers.std_multiplier);
+    s.outliers.std_multiplier = stored(params.get_double("sor_std_multiplier", s.outliers.std_multiplier));
     if (!std::isfinite(s.outliers.std_multiplier)) params.reject("sor_std_multiplier", "must be finite");
     const std::string order = params.get_string("sor_parameters", "swapped");
     if (order == "swapped") {

@@ -48,6 +48,12 @@ SOR_PARAMETERS = Parameter(
     choices=("swapped", "as_configured"), tunable=False,
 )
 
+PARAMETER_PRECISION = Parameter(
+    "parameter_precision", "str", "float",
+    "the real-valued parameters held in float (published: resolution 0.1 is 0.100000001490116) or in double",
+    choices=("float", "double"), tunable=False,
+)
+
 SETTING_PARAMETERS = (
     Parameter("threads", "int", 0, "threads (and octree shards); 0: all cores", range=(0, 256), tunable=False),
     Parameter("prune_interval", "int", 5, "prune the octrees every n scans; 0: never (memory only, same result)", range=(0, 1_000_000), tunable=False),
@@ -63,23 +69,30 @@ _COMMON = dict(version=VERSION, offline=False, output="cleaned_map", timeout_s=7
 
 #: Corrections of the published build's quirks, each alone, and all together (`corrected`: the
 #: behaviour dynbench had before it reproduced the published build).
-OCTOMAP_PRESETS = {"hit_wins": {"update_rule": "hit_wins"}, "corrected": {"update_rule": "hit_wins"}}
-OCTOMAP_G_PRESETS = {
+OCTOMAP_PRESETS = {
     "hit_wins": {"update_rule": "hit_wins"},
+    "double_parameters": {"parameter_precision": "double"},
+    "corrected": {"update_rule": "hit_wins", "parameter_precision": "double"},
+}
+OCTOMAP_G_PRESETS = {
+    **{k: v for k, v in OCTOMAP_PRESETS.items() if k != "corrected"},
     "ground_by_plane_distance": {"ground_method": "plane_distance"},
-    "corrected": {"update_rule": "hit_wins", "ground_method": "plane_distance"},
+    "corrected": {"update_rule": "hit_wins", "parameter_precision": "double", "ground_method": "plane_distance"},
 }
 OCTOMAP_GF_PRESETS = {
     **{k: v for k, v in OCTOMAP_G_PRESETS.items() if k != "corrected"},
     "sor_as_configured": {"sor_parameters": "as_configured"},
-    "corrected": {"update_rule": "hit_wins", "ground_method": "plane_distance", "sor_parameters": "as_configured"},
+    "corrected": {
+        "update_rule": "hit_wins", "parameter_precision": "double", "ground_method": "plane_distance",
+        "sor_parameters": "as_configured",
+    },
 }
 
 OCTOMAP = MethodSpec(
     name="octomap",
     description="Octomap occupancy mapping (Hornung et al.): points in occupied voxels are kept.",
     command=("{bin}/dynbench_octomap", "{seq}", "{params}", "{out}"),
-    parameters=OCTOMAP_PARAMETERS + (UPDATE_RULE,) + SETTING_PARAMETERS,
+    parameters=OCTOMAP_PARAMETERS + (UPDATE_RULE, PARAMETER_PRECISION) + SETTING_PARAMETERS,
     presets=OCTOMAP_PRESETS,
     **_COMMON,
 )
@@ -88,7 +101,7 @@ OCTOMAP_G = MethodSpec(
     name="octomap_g",
     description="Octomap w G: RANSAC ground points only clear space and are always kept.",
     command=("{bin}/dynbench_octomap_g", "{seq}", "{params}", "{out}"),
-    parameters=OCTOMAP_PARAMETERS + GROUND_PARAMETERS + (UPDATE_RULE, GROUND_METHOD) + SETTING_PARAMETERS
+    parameters=OCTOMAP_PARAMETERS + GROUND_PARAMETERS + (UPDATE_RULE, PARAMETER_PRECISION, GROUND_METHOD) + SETTING_PARAMETERS
     + GROUND_SETTING_PARAMETERS,
     presets=OCTOMAP_G_PRESETS,
     **_COMMON,
@@ -99,7 +112,7 @@ OCTOMAP_GF = MethodSpec(
     description="Octomap w GF: statistical outlier removal, then Octomap w G; dropped noise is removed.",
     command=("{bin}/dynbench_octomap_gf", "{seq}", "{params}", "{out}"),
     parameters=OCTOMAP_PARAMETERS + GROUND_PARAMETERS + FILTER_PARAMETERS
-    + (UPDATE_RULE, GROUND_METHOD, SOR_PARAMETERS) + SETTING_PARAMETERS + GROUND_SETTING_PARAMETERS,
+    + (UPDATE_RULE, PARAMETER_PRECISION, GROUND_METHOD, SOR_PARAMETERS) + SETTING_PARAMETERS + GROUND_SETTING_PARAMETERS,
     presets=OCTOMAP_GF_PRESETS,
     **_COMMON,
 )
