@@ -91,12 +91,18 @@ def test_a_box_seen_through_later_is_removed_the_wall_kept(method, tmp_path):
     labels = labels_of(out)
     assert labels.shape == (len(box) + 5 * len(wall),)
     np.testing.assert_array_equal(labels[: len(box)], 1)  # every box point removed
-    # Plain and w G keep the whole wall. On a 20 x 20 grid the k = 50 neighbours of the points near
-    # the border reach farther: w GF's outlier filter drops those, exactly as PCL's definition says.
-    kept_wall = labels[len(box):] == 0
-    expected = np.tile(sor_keep(wall), 5) if method == "octomap_gf" else np.ones(len(kept_wall), bool)
-    np.testing.assert_array_equal(kept_wall, expected)
-    assert 0.7 < expected.mean() <= 1.0
+    # Every variant keeps the whole wall: w GF's filter as published (k = 1, 50 sigma) finds every
+    # grid point's nearest neighbour 0.1 m away, none above the mean.
+    np.testing.assert_array_equal(labels[len(box):], 0)
+    if method == "octomap_gf":
+        # As configured (k = 50, 1 sigma): on a 20 x 20 grid the 50 neighbours of the points near
+        # the border reach farther, and the filter drops those, exactly as PCL's definition says.
+        configured = tmp_path / "configured"
+        run(method, seq, configured, 'sor_parameters = "as_configured"')
+        kept_wall = labels_of(configured)[len(box):] == 0
+        expected = np.tile(sor_keep(wall), 5)
+        np.testing.assert_array_equal(kept_wall, expected)
+        assert 0.7 < expected.mean() < 1.0
 
     cleaned = pypcd4.PointCloud.from_path(out / "cleaned_map.pcd").numpy()
     all_points = np.concatenate([box] + [wall] * 5).astype(np.float32)
@@ -284,10 +290,14 @@ def test_hit_wins_leaves_out_the_free_updates_of_hit_voxels(tmp_path):
 
 def test_the_resolution_is_held_in_float_unless_double_parameters(tmp_path):
     """0.1 as a float is 0.100000001490116...: x = 1.0 is in voxel 9 of that octree, in voxel 10
-    of the exact one, so the ray from the origin to it passes 9 free voxels, not 10."""
-    seq = write(tmp_path, [np.array([[1.0, 0.05, 0.05]])], [(0.0, 0.0, 0.0)])
-    free = {}
+    of the exact one. Three later vertical rays through voxel 10 (at x = 1.05) free the point's
+    voxel only in the exact octree."""
+    point = np.array([[1.0, 0.05, 0.05]])
+    below = np.array([[1.05, 0.05, -1.0]])
+    seq = write(tmp_path, [point, below, below, below], [(0.0, 0.0, 0.0)] + [(1.05, 0.05, 5.0)] * 3)
+    labels = {}
     for precision in ("float", "double"):
-        run("octomap", seq, tmp_path / precision, f'profile = true\nparameter_precision = "{precision}"')
-        free[precision] = np.genfromtxt(tmp_path / precision / "profile.csv", delimiter=",", names=True)["free_cells"]
-    assert float(free["float"]) == 9 and float(free["double"]) == 10
+        run("octomap", seq, tmp_path / precision, f'parameter_precision = "{precision}"')
+        labels[precision] = labels_of(tmp_path / precision)
+    assert labels["float"].tolist() == [0, 0, 0, 0]
+    assert labels["double"].tolist() == [1, 0, 0, 0]
