@@ -200,7 +200,19 @@ std::vector<std::uint8_t> OctomapRemover::integrate(const std::vector<Eigen::Vec
   timer.restart();
   if (settings_.estimate_ground) {
     std::vector<std::uint8_t> is_ground(points.size(), 0);
-    const auto plane = segment_ground(points, valid, origin, mount_height_, settings_.ground, is_ground);
+    // w GF, published: PCL's filter passes non-finite points on (their mean distance counts as
+    // 0), so they are in the cloud the RANSAC draws from; a draw holding one makes a NaN model
+    // with no inliers, which uses up an iteration. w G removes them first.
+    std::vector<std::uint32_t> nan_too;
+    if (settings_.filter_noise && settings_.ground.method == GroundMethod::largest_plane &&
+        valid.size() + prof.noise < points.size()) {
+      nan_too.reserve(points.size() - prof.noise);
+      for (std::uint32_t i = 0; i < points.size(); ++i) {
+        if (roles[i] != kNoise) nan_too.push_back(i);
+      }
+    }
+    const std::vector<std::uint32_t>& candidates = nan_too.empty() ? valid : nan_too;
+    const auto plane = segment_ground(points, candidates, origin, mount_height_, settings_.ground, is_ground);
     if (plane && !mount_height_) mount_height_ = origin.z() - plane->height_at(origin.x(), origin.y());
     for (const std::uint32_t i : valid) {
       if (is_ground[i]) {

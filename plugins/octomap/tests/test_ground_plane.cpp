@@ -186,5 +186,18 @@ TEST(PclPerpendicularPlane, FixedSeedPerCallAndOnlyTheCandidates) {
   EXPECT_TRUE(pcl_perpendicular_plane(steep, all_indices(steep.size()), RansacSettings{}).empty());
 }
 
+// The published w GF hands non-finite points to the RANSAC: a draw holding one gives a NaN model
+// that counts no inlier (PCL's checks all compare false on NaN); the plane is still found, and no
+// non-finite point is ever an inlier.
+TEST(PclPerpendicularPlane, NonFinitePointsTakePartInTheDrawsOnly) {
+  std::mt19937 rng(8);
+  std::vector<Eigen::Vector3f> points;
+  add_patch(points, rng, 500, {0, 0, -1.7f}, 10, 0, 0.01f);
+  for (int i = 0; i < 300; ++i) points.emplace_back(std::nanf(""), 0.0f, 0.0f);
+  const auto inliers = pcl_perpendicular_plane(points, all_indices(points.size()), RansacSettings{});
+  ASSERT_GT(inliers.size(), 450u);
+  EXPECT_LT(inliers.back(), 500u);
+}
+
 }  // namespace
 }  // namespace dynbench::octomap_method
