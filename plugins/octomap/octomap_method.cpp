@@ -7,6 +7,7 @@
 #include <array>
 #include <cmath>
 #include <fstream>
+#include <iostream>
 #include <sstream>
 #include <stdexcept>
 #include <string>
@@ -46,15 +47,34 @@ constexpr unsigned kShardColumnBits = 6;
 
 Settings read_settings(const Params& params, Variant variant) {
   Settings s;
-  s.resolution = read_positive(params, "resolution", s.resolution);
-  s.prob_hit = read_probability(params, "prob_hit", s.prob_hit);
-  s.prob_miss = read_probability(params, "prob_miss", s.prob_miss);
-  s.clamping_min = read_probability(params, "clamping_min", s.clamping_min);
-  s.clamping_max = read_probability(params, "clamping_max", s.clamping_max);
+  const std::string precision = params.get_string("parameter_precision", "float");
+  if (precision != "float" && precision != "double") {
+    params.reject("parameter_precision", "must be \"float\" or \"double\", got \"" + precision + "\"");
+  }
+  // The published build holds its configuration in floats: a resolution of 0.1 is the octree's
+  // 0.100000001490116..., which moves the voxel boundaries (and decides a few points per
+  // fixture); the other values round too.
+  const bool as_float = precision == "float";
+  const auto stored = [as_float](double value) {
+    return as_float ? static_cast<double>(static_cast<float>(value)) : value;
+  };
+  s.resolution = stored(read_positive(params, "resolution", s.resolution));
+  s.prob_hit = stored(read_probability(params, "prob_hit", s.prob_hit));
+  s.prob_miss = stored(read_probability(params, "prob_miss", s.prob_miss));
+  s.clamping_min = stored(read_probability(params, "clamping_min", s.clamping_min));
+  s.clamping_max = stored(read_probability(params, "clamping_max", s.clamping_max));
   if (!(s.prob_hit > 0.5)) params.reject("prob_hit", "must be above 0.5 (a hit raises occupancy)");
   if (!(s.prob_miss < 0.5)) params.reject("prob_miss", "must be below 0.5 (a miss lowers occupancy)");
   if (!(s.clamping_min < 0.5 && s.clamping_max > 0.5)) {
     params.reject("clamping_min", "must be below 0.5 and clamping_max above it");
+  }
+  const std::string rule = params.get_string("update_rule", "miss_then_hit");
+  if (rule == "miss_then_hit") {
+    s.update_rule = UpdateRule::miss_then_hit;
+  } else if (rule == "hit_wins") {
+    s.update_rule = UpdateRule::hit_wins;
+  } else {
+    params.reject("update_rule", "must be \"miss_then_hit\" or \"hit_wins\", got \"" + rule + "\"");
   }
   const std::int64_t threads = params.get_int("threads", s.threads);
   if (threads < 0 || threads > 256) params.reject("threads", "must be in [0, 256] (0: all cores)");
@@ -65,14 +85,22 @@ Settings read_settings(const Params& params, Variant variant) {
 
   if (variant == Variant::ground || variant == Variant::ground_filter) {
     s.estimate_ground = true;
+    const std::string method = params.get_string("ground_method", "largest_plane");
+    if (method == "largest_plane") {
+      s.ground.method = GroundMethod::largest_plane;
+    } else if (method == "plane_distance") {
+      s.ground.method = GroundMethod::by_plane_distance;
+    } else {
+      params.reject("ground_method", "must be \"largest_plane\" or \"plane_distance\", got \"" + method + "\"");
+    }
     s.ground.ransac.distance_threshold =
-        read_positive(params, "ground_distance_threshold", s.ground.ransac.distance_threshold);
+        stored(read_positive(params, "ground_distance_threshold", s.ground.ransac.distance_threshold));
     s.ground.ransac.angle_threshold =
-        read_positive(params, "ground_angle_threshold", s.ground.ransac.angle_threshold);
+        stored(read_positive(params, "ground_angle_threshold", s.ground.ransac.angle_threshold));
     if (s.ground.ransac.angle_threshold >= M_PI / 2) {
       params.reject("ground_angle_threshold", "must be below pi/2");
     }
-    s.ground.plane_distance = read_positive(params, "ground_plane_distance", s.ground.plane_distance);
+    s.ground.plane_distance = stored(read_positive(params, "ground_plane_distance", s.ground.plane_distance));
     const std::int64_t iterations = params.get_int("ransac_max_iterations", s.ground.ransac.max_iterations);
     if (iterations < 1 || iterations > 1000000) params.reject("ransac_max_iterations", "must be in [1, 1e6]");
     s.ground.ransac.max_iterations = static_cast<int>(iterations);
@@ -84,8 +112,16 @@ Settings read_settings(const Params& params, Variant variant) {
     const std::int64_t k = params.get_int("sor_mean_k", s.outliers.mean_k);
     if (k < 1 || k > 10000) params.reject("sor_mean_k", "must be in [1, 10000]");
     s.outliers.mean_k = static_cast<int>(k);
-    s.outliers.std_multiplier = params.get_double("sor_std_multiplier", s.outliers.std_multiplier);
+    s.outliers.std_multiplier = stored(params.get_double("sor_std_multiplier", s.outliers.std_multiplier));
     if (!std::isfinite(s.outliers.std_multiplier)) params.reject("sor_std_multiplier", "must be finite");
+    const std::string order = params.get_string("sor_parameters", "swapped");
+    if (order == "swapped") {
+      s.swap_outlier_parameters = true;
+    } else if (order == "as_configured") {
+      s.swap_outlier_parameters = false;
+    } else {
+      params.reject("sor_parameters", "must be \"swapped\" or \"as_configured\", got \"" + order + "\"");
+    }
   }
   return s;
 }
@@ -116,7 +152,7 @@ std::size_t OctomapRemover::shard_of(PackedKey key) const {
 
 std::vector<std::uint8_t> OctomapRemover::integrate(const std::vector<Eigen::Vector3f>& points,
                                                     const Eigen::Vector3d& origin,
-                                                    FrameProfile* profile) {
+                                                    FrameProfile* profile, bool* skipped) {
   FrameProfile local;
   FrameProfile& prof = profile ? *profile : local;
   prof = FrameProfile{};
@@ -125,11 +161,10 @@ std::vector<std::uint8_t> OctomapRemover::integrate(const std::vector<Eigen::Vec
   const octomap::point3d sensor(static_cast<float>(origin.x()), static_cast<float>(origin.y()),
                                 static_cast<float>(origin.z()));
   octomap::OcTreeKey origin_key;
+  if (skipped) *skipped = false;
   if (!geometry.coordToKeyChecked(sensor, origin_key)) {
-    std::ostringstream message;
-    message << "sensor origin (" << origin.x() << ", " << origin.y() << ", " << origin.z()
-            << ") is outside the octree's range at resolution " << settings_.resolution;
-    throw std::runtime_error(message.str());
+    if (skipped) *skipped = true;
+    return std::vector<std::uint8_t>(points.size(), kInvalid);
   }
 
   std::vector<std::uint8_t> roles(points.size(), kCast);
@@ -146,7 +181,9 @@ std::vector<std::uint8_t> OctomapRemover::integrate(const std::vector<Eigen::Vec
   Timer timer;
   if (settings_.filter_noise) {
     std::vector<std::uint8_t> keep(points.size(), 0);
-    prof.noise = remove_statistical_outliers(points, valid, settings_.outliers, keep);
+    const OutlierSettings filter =
+        settings_.swap_outlier_parameters ? swapped(settings_.outliers) : settings_.outliers;
+    prof.noise = remove_statistical_outliers(points, valid, filter, keep);
     std::vector<std::uint32_t> kept;
     kept.reserve(valid.size() - prof.noise);
     for (const std::uint32_t i : valid) {
@@ -163,7 +200,19 @@ std::vector<std::uint8_t> OctomapRemover::integrate(const std::vector<Eigen::Vec
   timer.restart();
   if (settings_.estimate_ground) {
     std::vector<std::uint8_t> is_ground(points.size(), 0);
-    const auto plane = segment_ground(points, valid, origin, mount_height_, settings_.ground, is_ground);
+    // w GF, published: PCL's filter passes non-finite points on (their mean distance counts as
+    // 0), so they are in the cloud the RANSAC draws from; a draw holding one makes a NaN model
+    // with no inliers, which uses up an iteration. w G removes them first.
+    std::vector<std::uint32_t> nan_too;
+    if (settings_.filter_noise && settings_.ground.method == GroundMethod::largest_plane &&
+        valid.size() + prof.noise < points.size()) {
+      nan_too.reserve(points.size() - prof.noise);
+      for (std::uint32_t i = 0; i < points.size(); ++i) {
+        if (roles[i] != kNoise) nan_too.push_back(i);
+      }
+    }
+    const std::vector<std::uint32_t>& candidates = nan_too.empty() ? valid : nan_too;
+    const auto plane = segment_ground(points, candidates, origin, mount_height_, settings_.ground, is_ground);
     if (plane && !mount_height_) mount_height_ = origin.z() - plane->height_at(origin.x(), origin.y());
     for (const std::uint32_t i : valid) {
       if (is_ground[i]) {
@@ -198,7 +247,9 @@ std::vector<std::uint8_t> OctomapRemover::integrate(const std::vector<Eigen::Vec
       const octomap::point3d end(p.x(), p.y(), p.z());
       octomap::OcTreeKey end_key;
       if (!geometry.coordToKeyChecked(end, end_key)) {
-        roles[i] = kInvalid;
+        // No ray and no voxel; a ground point is output all the same (the published build adds
+        // its ground cloud to the map whole).
+        if (roles[i] == kCast) roles[i] = kInvalid;
         continue;
       }
       if (roles[i] == kCast) {
@@ -237,7 +288,7 @@ std::vector<std::uint8_t> OctomapRemover::integrate(const std::vector<Eigen::Vec
       add_run(free_[t * shards + s], 0);
       add_run(occupied_[t * shards + s], 1);
     }
-    const UpdateCounts done = apply_sorted_updates(*trees_[s], std::move(runs));
+    const UpdateCounts done = apply_sorted_updates(*trees_[s], std::move(runs), settings_.update_rule);
     occupied_cells[s] = done.occupied;
     free_cells[s] = done.free;
   }
@@ -318,12 +369,14 @@ void run_method(const RunArgs& args, const Params& params, Variant variant) {
     const Scan scan = read_scan(files[frame]);  // reading is not the method's time
     const Timer timer;
     const double cpu_start = process_cpu_seconds();
-    try {
-      roles.push_back(remover.integrate(scan.cloud.points, scan.viewpoint.translation, &profiles[frame]));
-      profiles[frame].cpu_s = process_cpu_seconds() - cpu_start;
-    } catch (const std::runtime_error& error) {
-      if (dynamic_cast<const FileError*>(&error)) throw;
-      throw FileError(scan.file, error.what());
+    bool skipped = false;
+    roles.push_back(remover.integrate(scan.cloud.points, scan.viewpoint.translation, &profiles[frame], &skipped));
+    profiles[frame].cpu_s = process_cpu_seconds() - cpu_start;
+    if (skipped) {
+      std::cerr << "warning: " << scan.file.string() << ": sensor origin (" << scan.viewpoint.translation.x()
+                << ", " << scan.viewpoint.translation.y() << ", " << scan.viewpoint.translation.z()
+                << ") is outside the octree's range at resolution " << settings.resolution
+                << "; scan skipped, its points removed (as the published build does)\n";
     }
     timings.push_back({frame, timer.seconds()});
     // A walk over every node: outside the timed part, and only when asked for.
