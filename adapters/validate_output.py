@@ -68,7 +68,7 @@ class StagedInputs:
 
     def cell_index(self, distance_m: float):
         """The transfer's cell index of the input points at ``distance_m``, built once per inputs."""
-        from dynbench.plugins.metrics.transfer import transfer_cell_index
+        from dynbench.harness.transfer import transfer_cell_index
 
         # Only ever the other cloud of the transfer: its cubes, not which point is where.
         return self._points().derive(("transfer_cells", float(distance_m), "cubes only"),
@@ -128,7 +128,7 @@ def far_from_inputs(points: np.ndarray, inputs_xyz: np.ndarray, distance_m: floa
         return len(points)
     # The transfer of the metrics answers exactly this question with the roles swapped: which
     # of these points does the other cloud "not keep"? It settles most points with a cell test.
-    from dynbench.plugins.metrics.transfer import removed_by_cleaned_map
+    from dynbench.harness.transfer import removed_by_cleaned_map
 
     removed = removed_by_cleaned_map(points, inputs_xyz, distance_m, output_cells=input_cells)
     return int(np.count_nonzero(removed))

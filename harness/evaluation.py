@@ -10,7 +10,7 @@ A method output is a file or a folder holding one:
   order of the concatenated scans (the ground-truth order); optional float ``score``, higher =
   more dynamic. Scored exactly.
 - ``cleaned_map.pcd`` or ``<method>_output.pcd``: the static points the method kept, scored by the
-  nearest-point transfer of the published benchmark (see ``dynbench.plugins.metrics.transfer``).
+  nearest-point transfer of the published benchmark (the harness's scoring contract, ``dynbench.harness.transfer``).
 
 A folder with several is read in that order of preference: the exact labels first.
 """
@@ -19,11 +19,12 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Iterable, Literal
+from typing import Any, Callable, Iterable, Literal
 
 import numpy as np
 
 from dynbench.harness.errors import InputError
+from dynbench.harness.transfer import TRANSFER_DISTANCE_M
 
 OutputKind = Literal["cleaned_map", "labels"]
 LABELS_FILE = "labels.parquet"
@@ -56,6 +57,7 @@ class EvalInputs:
     gt_labels: np.ndarray  # (N,) uint8, 0 static / 1 dynamic
     output: MethodOutput
     _predicted: dict[float, np.ndarray] = field(default_factory=dict, repr=False)
+    _frames: Any = field(default=None, repr=False)
     #: The cached ground truth these arrays are, when loaded through datasets.array_cache: what is
     #: built over it (the transfer's cell index) is shared by every evaluation on it in this process.
     _truth: Any = field(default=None, repr=False)
@@ -82,23 +84,52 @@ class EvalInputs:
     def scores(self) -> np.ndarray | None:
         return self.output.scores
 
-    def predicted_dynamic(self, transfer_distance_m: float) -> np.ndarray:
+    def derive(self, key: Any, make: Callable[[], Any]) -> Any:
+        """What ``make()`` builds over the ground truth alone (a voxel grid, a cell index), built
+        once per ground truth in this process when it came through the array cache."""
+        return self._truth.derive(key, make) if self._truth is not None else make()
+
+    def kept(self, transfer_distance_m: float = TRANSFER_DISTANCE_M) -> np.ndarray:
+        """Per ground-truth point, True where the method kept it: the complement of
+        :meth:`predicted_dynamic`, by the same scoring contract."""
+        return ~self.predicted_dynamic(transfer_distance_m)
+
+    def output_points(self) -> np.ndarray:
+        """The points the method kept, as a cloud: a cleaned map's own points, or for a labels
+        output the ground-truth points it labelled static."""
+        if self.output.kind == "labels":
+            return self.gt_xyz[self.output.labels == 0]
+        return self.output.points
+
+    def frames(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """``(offsets (F + 1,), sensor origins (F, 3))`` of the scans whose concatenation is the
+        ground truth, or ``None`` when the ground truth is not that concatenation."""
+        if self._frames is None:
+            from dynbench.datasets.io import read_sequence
+
+            sequence = read_sequence(self.seq_dir)
+            offsets = sequence.frame_offsets()
+            aligned = sequence.ground_truth is None and int(offsets[-1]) == len(self.gt_labels)
+            self._frames = (offsets, np.asarray(sequence.poses, np.float64)[:, :3]) if aligned else ()
+        return self._frames or None
+
+    def predicted_dynamic(self, transfer_distance_m: float = TRANSFER_DISTANCE_M) -> np.ndarray:
         """Per ground-truth point, True where the method says dynamic (removed).
 
         Labels are used as they are; a cleaned map is transferred onto the ground truth with this
-        distance, once per distance however many metrics ask.
+        distance (by default the harness's scoring contract, 0.05 m), once per distance however
+        many metrics ask.
         """
         if self.output.kind == "labels":
             return self.output.labels == 1
         key = float(transfer_distance_m)
         if key not in self._predicted:
-            # The transfer algorithm lives with the built-in metrics; imported here, on first use.
-            from dynbench.plugins.metrics.transfer import removed_by_cleaned_map, transfer_cell_index
+            from dynbench.harness.transfer import removed_by_cleaned_map, transfer_cell_index
 
             def make_cells():
                 return transfer_cell_index(self.gt_xyz, key)
 
-            cells = self._truth.derive(("transfer_cells", key), make_cells) if self._truth else make_cells()
+            cells = self.derive(("transfer_cells", key), make_cells)
             self._predicted[key] = removed_by_cleaned_map(self.gt_xyz, self.output.points, key, gt_cells=cells)
         return self._predicted[key]
 

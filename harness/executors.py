@@ -247,7 +247,7 @@ def warm_up() -> None:
         import dynbench.adapters.run  # noqa: F401
         import dynbench.datasets.io  # noqa: F401 - reading and staging sequences: PCD, Parquet
         import dynbench.harness.evaluation  # noqa: F401
-        import dynbench.plugins.metrics.transfer  # noqa: F401
+        import dynbench.harness.transfer  # noqa: F401
         from dynbench.harness.registry import get_registry
 
         get_registry()

@@ -242,7 +242,7 @@ def run_fidelity(
     from dynbench.adapters.run import run_method
     from dynbench.datasets.array_cache import cleaned_map_points
     from dynbench.harness.registry import get_registry
-    from dynbench.plugins.metrics.transfer import removed_by_cleaned_map
+    from dynbench.harness.transfer import removed_by_cleaned_map
 
     names = list(methods) if methods is not None else list(PUBLISHED_BUILDS)
     unknown = [m for m in names if m not in PUBLISHED_BUILDS]

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from dynbench.plugins.metrics.transfer import removed_by_cleaned_map, transfer_cell_index
+from dynbench.harness.transfer import removed_by_cleaned_map, transfer_cell_index
 
 THRESHOLD = np.float32(0.05)
 
@@ -149,7 +149,7 @@ def test_an_index_without_its_points_serves_only_as_the_other_cloud():
 def test_the_dense_cube_bitmap_answers_as_the_sorted_keys(cell_m, monkeypatch):
     """A small grid keeps its cubes as a bitmap too; the lookup must agree with the key search,
     on points inside, on the grid's edges and outside it."""
-    import dynbench.plugins.metrics.transfer as transfer
+    import dynbench.harness.transfer as transfer
 
     rng = np.random.default_rng(7)
     cloud = (rng.random((3000, 3)) * [20, 10, 3]).astype(np.float32)

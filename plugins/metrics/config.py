@@ -7,8 +7,7 @@ tells apart results computed with different settings.
 
 from __future__ import annotations
 
-#: Half the 0.1 m voxel of the seed benchmark; the published tool's ``min_dis``.
-TRANSFER_DISTANCE_M = 0.05
+from dynbench.harness.transfer import TRANSFER_DISTANCE_M
 
 POINTWISE_VERSION = "1"
 POINTWISE_CONFIG = {"transfer_distance_m": TRANSFER_DISTANCE_M}
@@ -27,3 +26,24 @@ ERROR_DISTANCE_CONFIG = {
     "bin_edges_m": ERROR_DISTANCE_BIN_EDGES_M,
     "percentiles": [10, 50, 90],
 }
+
+#: ERASOR's analysis script: ground truth and estimate at 0.2 m voxels, matched closer than half a
+#: voxel's space diagonal (``voxelsize * np.sqrt(3) / 2``).
+VOXEL_PRPR_VERSION = "1"
+VOXEL_PRPR_CONFIG = {
+    "voxel_m": 0.2,
+    "match_distance_m": 0.2 * 3**0.5 / 2,
+    "transfer_distance_m": TRANSFER_DISTANCE_M,
+}
+
+#: FreeDOM's evaluator: 0.2 m outdoors (its default); 0.1 m is its indoor setting.
+STRICT_VOXEL_VERSION = "1"
+STRICT_VOXEL_CONFIG = {"voxel_m": 0.2}
+
+#: The 50 m cap of the KITTI ground truth; points nearer than the lower bound are the ego vehicle's.
+PER_SCAN_IOU_VERSION = "1"
+PER_SCAN_IOU_CONFIG = {"min_range_m": 0.0, "max_range_m": 50.0}
+
+#: ``resolution_m: None``: the output's own resolution, estimated on this many evenly strided points.
+RESOLUTION_LOSS_VERSION = "1"
+RESOLUTION_LOSS_CONFIG = {"transfer_distance_m": TRANSFER_DISTANCE_M, "resolution_m": None, "resolution_sample": 20000}

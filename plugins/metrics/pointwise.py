@@ -2,7 +2,8 @@
 
 Dynamic is the positive class: TP = dynamic point predicted dynamic (removed), FN = dynamic point
 kept, TN = static point kept, FP = static point removed. SA = TN / static, DA = TP / dynamic, both
-in percent; AA = sqrt(SA * DA); HA = 2 SA DA / (SA + DA). A ratio whose class is empty is
+in percent; AA = sqrt(SA * DA); HA = 2 SA DA / (SA + DA); F1 = 2 TP / (2 TP + FP + FN), the
+dynamic class's F-score (harmonic mean of its precision and recall). A ratio whose class is empty is
 undefined and reported as ``None`` (JSON null), and so is every score built on it.
 """
 
@@ -57,10 +58,15 @@ def accuracy_scores(counts: ConfusionCounts) -> dict[str, float | None]:
     return {"SA": sa, "DA": da, "AA": math.sqrt(sa * da), "HA": ha}
 
 
+def f1_score(counts: ConfusionCounts) -> float | None:
+    return _percent(2 * counts.tp, 2 * counts.tp + counts.fp + counts.fn)
+
+
 def evaluate_pointwise(inputs: EvalInputs, transfer_distance_m: float) -> dict[str, Any]:
     counts = confusion_counts(inputs.gt_dynamic, inputs.predicted_dynamic(transfer_distance_m))
     return {
         **accuracy_scores(counts),
+        "F1": f1_score(counts),
         "TP": counts.tp,
         "FP": counts.fp,
         "TN": counts.tn,

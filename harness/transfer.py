@@ -1,4 +1,7 @@
-"""Transfer a cleaned map onto the ground truth: which ground-truth points did the method remove?
+"""The harness's scoring contract: which ground-truth points did a cleaned map remove?
+
+Every score of a cleaned map, and the validation of a run's output, rests on this one rule, so it
+lives in the harness; metric plugins reach it through ``EvalInputs.predicted_dynamic``.
 
 The published benchmark (KTH-RPL/DynamicMap_Benchmark, ``scripts/cpp/export_eval_pcd.cpp``) builds
 a PCL ``KdTreeFLANN`` over the method's output and, for every ground-truth point, takes the nearest
@@ -20,13 +23,20 @@ We reproduce that bit for bit without a float32 k-d tree, in three steps, fastes
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
-from pykdtree.kdtree import KDTree
+
+if TYPE_CHECKING:
+    from pykdtree.kdtree import KDTree
 
 #: Half-width of the band around the threshold where float32 rounding could flip a decision.
 #: float32 distances near 0.05 m are off by ~1e-8 m at most (the coordinate differences of points
 #: that close are exact by Sterbenz's lemma), so 1e-6 m leaves two orders of magnitude to spare.
 BORDER_M = 1e-6
+
+#: The contract's distance: half the 0.1 m voxel of the seed benchmark, the published tool's ``min_dis``.
+TRANSFER_DISTANCE_M = 0.05
 
 
 def float32_distance(gt_point: np.ndarray, candidates: np.ndarray) -> np.ndarray:
@@ -270,6 +280,8 @@ def removed_by_cleaned_map(
         return removed
     # Leaves of 64 points build faster than small ones: the tree answers only the few undecided
     # points, so building it costs more than querying it. Any leaf size is exact.
+    from pykdtree.kdtree import KDTree
+
     output64 = np.ascontiguousarray(output_xyz, dtype=np.float64)
     tree = KDTree(output64, leafsize=64)
     reach = threshold64 + 2 * BORDER_M
