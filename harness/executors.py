@@ -97,12 +97,12 @@ def machine_info() -> dict[str, Any]:
 def _score(seq_dir: Path, output_path: Path):
     """The metrics, and the predicted labels from the same loaded inputs (one load, not two)."""
     from dynbench.harness.evaluation import EvalInputs, evaluate_inputs
-    from dynbench.harness.registry import get_registry
+    from dynbench.harness.transfer import TRANSFER_DISTANCE_M
 
     inputs = EvalInputs.load(seq_dir, output_path)
     metrics = evaluate_inputs(inputs)
-    pointwise = get_registry().metrics["pointwise"]
-    return metrics, inputs.predicted_dynamic(float(pointwise.config["transfer_distance_m"]))
+    # The stored per-point outcome is the scoring contract's, whatever the metrics' own settings.
+    return metrics, inputs.predicted_dynamic(TRANSFER_DISTANCE_M)
 
 
 def _packed(mask) -> bytes:
@@ -248,6 +248,7 @@ def warm_up() -> None:
         import dynbench.datasets.io  # noqa: F401 - reading and staging sequences: PCD, Parquet
         import dynbench.harness.evaluation  # noqa: F401
         import dynbench.harness.transfer  # noqa: F401
+        import pykdtree.kdtree  # noqa: F401 - the transfer's k-d tree, imported by it on first use
         from dynbench.harness.registry import get_registry
 
         get_registry()

@@ -15,7 +15,16 @@ from typing import Any, Sequence
 
 from dynbench.harness.atomic import atomic_write_text
 from dynbench.harness.results.store import PREDICTED_FILE, ResultsStore, slug
-from dynbench.leaderboard.table import RuntimeRow, ScoreRow, render_table_one, render_table_two
+from dynbench.leaderboard.table import (
+    COLUMNS,
+    TABLE_ONE_COLUMNS,
+    ProtocolRow,
+    RuntimeRow,
+    ScoreRow,
+    render_protocol_table,
+    render_table_one,
+    render_table_two,
+)
 
 PLOTS_DIR = "plots"
 DATASETS_PER_BLOCK = 3
@@ -55,12 +64,45 @@ def _is_ranked(selection: Selection, method: str) -> bool:
     return any(rec["method"]["ranked"] for (m, _), rec in selection.records.items() if m == method)
 
 
-def _score_rows(selection: Selection) -> list[ScoreRow]:
+def table_one_columns(metric: str) -> tuple[str, ...]:
+    """The values Table I shows of ``metric``: the known ones, else its higher-is-better values."""
+    if metric in TABLE_ONE_COLUMNS:
+        return tuple(TABLE_ONE_COLUMNS[metric])
+    from dynbench.harness.errors import InputError
+    from dynbench.harness.registry import get_registry
+
+    spec = get_registry().metrics[metric]  # an unknown name is refused with the known ones
+    columns = tuple(k for k, better in spec.higher_is_better.items() if better)
+    if not columns:
+        raise InputError(f"metric {metric!r} has no higher-is-better values to show in Table I")
+    return columns
+
+
+def _score_rows(selection: Selection, metric: str = "pointwise", columns: Sequence[str] = COLUMNS) -> list[ScoreRow]:
     rows = []
     for (method, dataset), record in selection.records.items():
-        pointwise = (record.get("metrics") or {}).get("pointwise") or {}
-        scores = {k: pointwise.get(k) for k in ("SA", "DA", "AA")} if record["status"] == "ok" else {}
+        values = (record.get("metrics") or {}).get(metric) or {}
+        scores = {k: values.get(k) for k in columns} if record["status"] == "ok" else {}
         rows.append(ScoreRow(method, dataset, record["method"]["offline"], record["method"]["ranked"], scores))
+    return rows
+
+
+#: The metrics only the protocol table shows; a store without them renders no protocol table.
+_VOXEL_METRICS = ("voxel_prpr", "strict_voxel")
+
+
+def _protocol_rows(selection: Selection) -> list[ProtocolRow]:
+    """The ranked (reference) methods' finished runs that carry a voxel protocol, by dataset."""
+    rows = []
+    for dataset in selection.datasets:
+        for method in selection.methods:
+            record = selection.get(method, dataset)
+            if record is None or record["status"] != "ok" or not record["method"]["ranked"]:
+                continue
+            metrics = record.get("metrics") or {}
+            if not any(metrics.get(name) for name in _VOXEL_METRICS):
+                continue
+            rows.append(ProtocolRow(method, dataset, record["method"]["offline"], metrics))
     return rows
 
 
@@ -157,8 +199,12 @@ def render_markdown(
     runtime_dataset: str | None = None,
     plots: dict[str, list[str]] | None = None,
     title: str = TITLE,
+    metrics: Sequence[str] = (),
 ) -> str:
-    """The page. ``plots`` says which figures exist (default: all, as :func:`write_plots` makes)."""
+    """The page. ``plots`` says which figures exist (default: all, as :func:`write_plots` makes).
+
+    ``metrics``: further Table I sections, one per metric named (the point-wise one is always
+    first and unchanged)."""
     from dynbench.leaderboard.reported import SOURCE, render_reported
 
     selection = select(store.records(), datasets)
@@ -190,6 +236,15 @@ def render_markdown(
         out.append("")
         for block in _blocks(selection.datasets, DATASETS_PER_BLOCK):
             out.append(render_table_one(sanity_rows, block))
+    for metric in metrics:
+        if metric == "pointwise":
+            continue
+        columns = table_one_columns(metric)
+        metric_rows = [r for r in _score_rows(selection, metric, columns) if r.ranked]
+        out.append(f"## Table I, {metric}: {' / '.join(columns)} per dataset")
+        out.append("")
+        for block in _blocks(selection.datasets, DATASETS_PER_BLOCK):
+            out.append(render_table_one(metric_rows, block, columns=columns) if metric_rows else "_no ranked method_\n")
     runtime_dataset = runtime_dataset or (selection.datasets[0] if selection.datasets else None)
     if runtime_dataset is not None:
         out.append(f"## Table II: runtime on {runtime_dataset}")
@@ -209,6 +264,19 @@ def render_markdown(
             reason = (rec.get("reason") or "").replace("|", "\\|").replace("\n", " ")
             out.append(f"| {rec['key']['method']} | {rec['key']['dataset']} | {rec['status']} | {reason} |")
         out.append("")
+    protocol = _protocol_rows(selection)
+    if protocol:
+        out.append("## Protocol comparison: the same runs, point-wise and voxel-wise")
+        out.append("")
+        out.append("Each row is one run scored in every protocol of the field "
+                   "([docs/metrics.md](../docs/metrics.md)): point-wise SA / DA / AA / HA / F1 on the full "
+                   "ground truth (the seed benchmark); ERASOR's voxel-wise preservation / rejection rate "
+                   "(0.2 m voxels, matched within 0.173 m); FreeDOM's strict voxel sets (0.2 m); and SA "
+                   "counting the static points lost to the output's own resolution as kept. The "
+                   "protocols weigh a map differently (points against voxels, and dense regions "
+                   "against sparse ones), so their numbers are not comparable with each other.")
+        out.append("")
+        out.append(render_protocol_table(protocol))
     out.append("## Figures")
     out.append("")
     if plots.get("error_distance"):
@@ -251,21 +319,26 @@ def write_leaderboard(
     plots: bool = True,
     bev: bool = True,
     title: str = TITLE,
+    metrics: Sequence[str] = (),
 ) -> str:
     """Render the page to ``out_md`` with its figures in ``plots/`` next to it; returns the markdown."""
     out_md = Path(out_md)
     selection = select(store.records(), datasets)
     written = write_plots(store, selection, out_md.parent, bev=bev) if plots else {"error_distance": [], "bev": []}
-    text = render_markdown(store, datasets=datasets, runtime_dataset=runtime_dataset, plots=written, title=title)
+    text = render_markdown(store, datasets=datasets, runtime_dataset=runtime_dataset, plots=written, title=title,
+                           metrics=metrics)
     atomic_write_text(out_md, text)
     return text
 
 
-def table_one_markdown(store: ResultsStore, datasets: Sequence[str] | None = None) -> str:
-    """Table I (ranked rows) alone: what ``make demo`` prints and the README shows."""
+def table_one_markdown(store: ResultsStore, datasets: Sequence[str] | None = None, metric: str = "pointwise") -> str:
+    """Table I (ranked rows) alone: what ``make demo`` prints and the README shows; ``metric``
+    chooses what it shows (default the point-wise SA / DA / AA)."""
     selection = select(store.records(), datasets)
-    ranked = [r for r in _score_rows(selection) if r.ranked]
-    return "\n".join(render_table_one(ranked, block) for block in _blocks(selection.datasets, DATASETS_PER_BLOCK))
+    columns = table_one_columns(metric)
+    ranked = [r for r in _score_rows(selection, metric, columns) if r.ranked]
+    return "\n".join(render_table_one(ranked, block, columns=columns)
+                     for block in _blocks(selection.datasets, DATASETS_PER_BLOCK))
 
 
 

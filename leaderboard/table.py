@@ -27,7 +27,8 @@ def _fmt(value: float | None, bold: bool) -> str:
 
 
 def render_table_one(
-    rows: Iterable[ScoreRow], datasets: Sequence[str] | None = None, method_order: Sequence[str] | None = None
+    rows: Iterable[ScoreRow], datasets: Sequence[str] | None = None, method_order: Sequence[str] | None = None,
+    columns: Sequence[str] = COLUMNS,
 ) -> str:
     """Rows are methods, column groups datasets. Offline methods are starred, as in the paper.
 
@@ -46,7 +47,7 @@ def render_table_one(
 
     best: dict[tuple[str, str], float] = {}
     for dataset in datasets:
-        for column in COLUMNS:
+        for column in columns:
             values = [
                 by_key[(m, dataset)].scores.get(column)
                 for m in methods
@@ -56,8 +57,8 @@ def render_table_one(
             if values:
                 best[(dataset, column)] = round(max(values), 2)
 
-    header = "| Methods | " + " | ".join(f"{d} {c} ↑" for d in datasets for c in COLUMNS) + " |"
-    rule = "|---|" + "---:|" * (len(datasets) * len(COLUMNS))
+    header = "| Methods | " + " | ".join(f"{d} {c} ↑" for d in datasets for c in columns) + " |"
+    rule = "|---|" + "---:|" * (len(datasets) * len(columns))
     lines = [header, rule]
     for method in methods:
         name = f"{method}*" if offline[method] else method
@@ -66,7 +67,7 @@ def render_table_one(
         cells = []
         for dataset in datasets:
             row = by_key.get((method, dataset))
-            for column in COLUMNS:
+            for column in columns:
                 value = None if row is None else row.scores.get(column)
                 is_best = (
                     ranked[method]
@@ -132,4 +133,45 @@ def render_table_two(
                 mib = round(row.peak_memory_bytes / 2**20)
                 cells.append(bold(str(mib), row.ranked and mib == best_memory))
         lines.append(f"| {name} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+#: What Table I shows of each metric (``dynbench leaderboard --metric NAME``): all higher-is-better.
+TABLE_ONE_COLUMNS = {
+    "pointwise": COLUMNS,
+    "voxel_prpr": ("PR", "RR", "F1"),
+    "strict_voxel": ("PR", "RR", "F1"),
+    "per_scan_iou": ("IoU", "precision", "recall"),
+}
+
+#: The protocol comparison: (metric, value, header) per column.
+PROTOCOL_COLUMNS = (
+    ("pointwise", "SA", "SA"), ("pointwise", "DA", "DA"), ("pointwise", "AA", "AA"),
+    ("pointwise", "HA", "HA"), ("pointwise", "F1", "F1"),
+    ("voxel_prpr", "PR", "ERASOR PR"), ("voxel_prpr", "RR", "ERASOR RR"), ("voxel_prpr", "F1", "ERASOR F1"),
+    ("strict_voxel", "PR", "strict PR"), ("strict_voxel", "RR", "strict RR"), ("strict_voxel", "F1", "strict F1"),
+    ("resolution_loss", "SA_without_resolution_loss", "SA w/o res. loss"),
+)
+
+
+@dataclass(frozen=True)
+class ProtocolRow:
+    method: str
+    dataset: str
+    offline: bool
+    metrics: dict[str, dict]
+
+
+def render_protocol_table(rows: Iterable[ProtocolRow]) -> str:
+    """One row per (method, dataset): the same run scored point-wise and voxel-wise, side by side;
+    a protocol that does not apply (or was not computed) is ``–``."""
+    header = "| Method | Dataset | " + " | ".join(h for _, _, h in PROTOCOL_COLUMNS) + " |"
+    lines = [header, "|---|---|" + "---:|" * len(PROTOCOL_COLUMNS)]
+    for row in rows:
+        cells = []
+        for metric, value, _ in PROTOCOL_COLUMNS:
+            number = (row.metrics.get(metric) or {}).get(value)
+            cells.append(_fmt(number if isinstance(number, (int, float)) else None, False))
+        name = f"{row.method}*" if row.offline else row.method
+        lines.append(f"| {name} | {row.dataset} | " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"

@@ -16,7 +16,7 @@ def _number(value: Any, digits: int = 2) -> str:
 
 
 def _pointwise_lines(values: dict[str, Any]) -> list[str]:
-    lines = ["  " + "  ".join(f"{k} {_number(values[k]):>6}" for k in ("SA", "DA", "AA", "HA")) + "   [%]"]
+    lines = ["  " + "  ".join(f"{k} {_number(values.get(k)):>6}" for k in ("SA", "DA", "AA", "HA", "F1")) + "   [%]"]
     lines.append(
         f"  TP {values['TP']}  FP {values['FP']}  TN {values['TN']}  FN {values['FN']}"
         f"   (static {values['static']}, dynamic {values['dynamic']})"
@@ -44,6 +44,18 @@ def render_text(results: dict[str, dict[str, Any]]) -> str:
             lines.append(f"  not applicable: {values['not_applicable']}")
         elif name == "pointwise":
             lines += _pointwise_lines(values)
+        elif name in ("voxel_prpr", "strict_voxel"):
+            lines.append("  " + "  ".join(f"{k} {_number(values[k]):>6}" for k in ("PR", "RR", "F1")) + "   [%]")
+            lines.append(f"  voxels: static {values['static_voxels']} ({values['static_preserved']} preserved), "
+                         f"dynamic {values['dynamic_voxels']} ({values['dynamic_preserved']} preserved)")
+        elif name == "per_scan_iou":
+            lines.append("  " + "  ".join(f"{k} {_number(values[k]):>6}" for k in ("IoU", "precision", "recall"))
+                         + f"   [%], mean per scan {_number(values['mean_scan_IoU'])} over {values['scans_scored']} scans")
+        elif name == "resolution_loss":
+            lines.append(f"  static lost {values['static_lost']}: {values['resolution_lost']} to the output's "
+                         f"resolution ({_number(values['resolution_m'], 3)} m), {values['false_removals']} false removals")
+            lines.append(f"  SA {_number(values['SA'])} -> {_number(values['SA_without_resolution_loss'])} without "
+                         f"resolution loss; output/input points {_number(values['point_ratio'], 3)}")
         elif name == "pr_curve":
             lines.append(f"  average precision {_number(values['average_precision'], 4)}"
                          f" over {len(values['thresholds'])} curve points")
@@ -69,6 +81,7 @@ def command(seq_dir: Path, output: Path, metrics: tuple[str, ...], as_json: bool
     Examples:
       dynbench eval data/00 runs/octomap/00/cleaned_map.pcd
       dynbench eval data/00 runs/mymethod/00 --metric pointwise --json
+      dynbench eval data/00 runs/erasor/00 --metric pointwise --metric voxel_prpr --metric strict_voxel
     """
     results = evaluate(seq_dir, output, metrics=list(metrics) or None)
     if as_json:
