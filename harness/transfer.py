@@ -23,7 +23,7 @@ We reproduce that bit for bit without a float32 k-d tree, in three steps, fastes
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Callable
 
 import numpy as np
 
@@ -46,15 +46,23 @@ def float32_distance(gt_point: np.ndarray, candidates: np.ndarray) -> np.ndarray
     return np.sqrt(d2, dtype=np.float32)
 
 
-def _indices_within(tree: KDTree, points: np.ndarray, query: np.ndarray, radius: float) -> np.ndarray:
-    """Indices of every point of ``tree`` (built over ``points``) within ``radius`` of ``query``:
+def output_kdtree(output_xyz: np.ndarray) -> KDTree:
+    """The k-d tree the transfer queries: pykdtree over the float64 points, leaves of 64 (they
+    build faster than small ones, and the tree answers only the few undecided points)."""
+    from pykdtree.kdtree import KDTree
+
+    return KDTree(np.ascontiguousarray(output_xyz, dtype=np.float64), leafsize=64)
+
+
+def _indices_within(tree: KDTree, size: int, query: np.ndarray, radius: float) -> np.ndarray:
+    """Indices of every point of ``tree`` (over ``size`` points) within ``radius`` of ``query``:
     nearest-first queries of growing k until one reaches past the radius."""
     k = 16
     while True:
-        k = min(k, len(points))
+        k = min(k, size)
         distances, indices = tree.query(query[None, :], k=k, distance_upper_bound=radius)
         distances, indices = np.atleast_1d(distances[0]), np.atleast_1d(indices[0])
-        if k == len(points) or not np.isfinite(distances[-1]):
+        if k == size or not np.isfinite(distances[-1]):
             return indices[np.isfinite(distances)]
         k *= 4
 
@@ -248,6 +256,7 @@ def removed_by_cleaned_map(
     *,
     gt_cells: CellIndex | None = None,
     output_cells: CellIndex | None = None,
+    output_tree: Callable[[], KDTree] | None = None,
 ) -> np.ndarray:
     """For each ground-truth point, True where the cleaned map no longer has it (predicted dynamic).
 
@@ -259,6 +268,10 @@ def removed_by_cleaned_map(
     ``gt_cells`` or ``output_cells`` (from :func:`transfer_cell_index` at the same distance) is the
     cell index of a cloud that is tested again and again, built once; without either, one is
     built for the ground truth. The result is the same whichever is given.
+
+    ``output_tree``, when given, returns the k-d tree over ``output_xyz`` (as float64) that
+    :func:`output_kdtree` builds; it is called only when some point is left to the tree, so a
+    caller that needs the tree afterwards (another metric) builds it once.
     """
     num_gt = len(gt_xyz)
     if len(output_xyz) == 0:
@@ -278,17 +291,14 @@ def removed_by_cleaned_map(
     pending = np.flatnonzero(~shares)
     if len(pending) == 0:
         return removed
-    # Leaves of 64 points build faster than small ones: the tree answers only the few undecided
-    # points, so building it costs more than querying it. Any leaf size is exact.
-    from pykdtree.kdtree import KDTree
-
-    output64 = np.ascontiguousarray(output_xyz, dtype=np.float64)
-    tree = KDTree(output64, leafsize=64)
+    tree = output_kdtree(output_xyz) if output_tree is None else output_tree()
     reach = threshold64 + 2 * BORDER_M
-    nearest, _ = tree.query(np.ascontiguousarray(gt_xyz[pending], dtype=np.float64), k=1, distance_upper_bound=reach)
+    queries = np.take(gt_xyz, pending, axis=0).astype(np.float64)
+    nearest, _ = tree.query(queries, k=1, distance_upper_bound=reach)
+    del queries
     removed[pending] = nearest > threshold64
     border = pending[np.abs(nearest - threshold64) <= BORDER_M]
     for row in border:
-        candidates = output_xyz[_indices_within(tree, output64, np.asarray(gt_xyz[row], dtype=np.float64), reach)]
+        candidates = output_xyz[_indices_within(tree, len(output_xyz), np.asarray(gt_xyz[row], dtype=np.float64), reach)]
         removed[row] = not bool(np.any(float32_distance(gt_xyz[row], candidates) <= threshold))
     return removed

@@ -122,6 +122,37 @@ def test_voxel_prpr_matches_the_brute_force_reference(seed, on_faces):
     assert counts_of(result) == ref_voxel_prpr(gt, labels, kept)
 
 
+@pytest.mark.parametrize("seed", range(2))
+def test_voxel_prpr_radius_beyond_a_voxel_uses_the_tree_and_agrees(seed):
+    gt, labels, kept = random_case(seed, n=200)
+    result = evaluate_voxel_prpr(inputs_for(gt, labels, labels=~kept), V, 0.27, 0.05)
+    assert counts_of(result) == ref_voxel_prpr(gt, labels, kept, match=0.27)
+
+
+def test_voxel_prpr_without_the_rank_lookup_and_in_small_chunks(monkeypatch):
+    import dynbench.plugins.metrics.voxel as voxel
+
+    gt, labels, kept = random_case(5, n=400, extent=2.0)
+    reference = ref_voxel_prpr(gt, labels, kept)
+    monkeypatch.setattr(voxel, "_MATCH_CHUNK", 5)
+    assert counts_of(evaluate_voxel_prpr(inputs_for(gt, labels, labels=~kept), V, R, 0.05)) == reference
+    monkeypatch.setattr(voxel, "_RANK_CELLS", 0)  # the sorted-key search instead
+    assert counts_of(evaluate_voxel_prpr(inputs_for(gt, labels, labels=~kept), V, R, 0.05)) == reference
+
+
+def test_voxel_prpr_dense_voxels_and_a_cleaned_map():
+    # Many points per voxel, a cleaned map that drops and jitters points: the transfer decides
+    # what was kept, and the reference is fed the same.
+    rng = np.random.default_rng(9)
+    gt = (rng.random((1500, 3)) * 0.8).astype(np.float32)
+    labels = (rng.random(1500) < 0.25).astype(np.uint8)
+    keep = rng.random(1500) < np.where(labels == 1, 0.2, 0.95)
+    cleaned = gt[keep] + rng.normal(0, 0.02, (int(keep.sum()), 3)).astype(np.float32)
+    inputs = inputs_for(gt, labels, cleaned=cleaned)
+    result = evaluate_voxel_prpr(inputs, V, R, 0.05)
+    assert counts_of(result) == ref_voxel_prpr(gt, labels, inputs.kept(0.05))
+
+
 def test_voxel_indices_follow_pcl_float32_and_freedom_float64():
     rng = np.random.default_rng(7)
     values = (rng.integers(-30, 30, 400) * 0.1).astype(np.float32)
@@ -179,8 +210,11 @@ def test_strict_voxel_sparse_keys_agree_with_the_dense_bitmap(monkeypatch):
 
     gt, labels, kept = random_case(3, n=500, extent=40.0)
     dense = evaluate_strict_voxel(inputs_for(gt, labels, cleaned=gt[kept]), V)
+    monkeypatch.setattr(voxel, "_CHUNK", 7)  # pieces that split the clouds anywhere
+    assert evaluate_strict_voxel(inputs_for(gt, labels, cleaned=gt[kept]), V) == dense
     monkeypatch.setattr(voxel, "_DENSE_CELLS", 0)
     assert evaluate_strict_voxel(inputs_for(gt, labels, cleaned=gt[kept]), V) == dense
+    assert counts_of(dense) == ref_strict(gt, labels, gt[kept])
 
 
 # -- the known answers of the sanity baselines ------------------------------------------------------

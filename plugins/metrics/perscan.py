@@ -73,23 +73,24 @@ def evaluate_resolution_loss(inputs: EvalInputs, transfer_distance_m: float, res
                              resolution_sample: int) -> dict[str, Any]:
     if inputs.output.kind != "cleaned_map":
         raise NotApplicable(f"{inputs.output.path.name} is per-point labels: no resolution to lose")
-    from pykdtree.kdtree import KDTree
-
     output = inputs.output.points
     static = ~inputs.gt_dynamic
     lost = np.flatnonzero(static & inputs.predicted_dynamic(transfer_distance_m))
-    tree = KDTree(np.ascontiguousarray(output, dtype=np.float64), leafsize=64) if len(output) else None
+    tree = inputs.output_tree() if len(output) else None
     if resolution_m is None:
         resolution_m = output_resolution(output, tree, resolution_sample) if tree is not None else 0.0
     resolution_lost = 0
     if len(lost) and tree is not None and resolution_m > transfer_distance_m:
-        queries = inputs.gt_xyz[lost]
+        queries = np.take(inputs.gt_xyz, lost, axis=0)
         distances, nearest = tree.query(np.ascontiguousarray(queries, dtype=np.float64), k=1,
                                         distance_upper_bound=resolution_m + 1e-6)
         found = np.isfinite(distances)
         # Decided on the documented formula, not the tree's rounding (a point on the radius counts).
-        exact = _distances(queries[found], output[nearest[found]])
+        exact = _distances(queries[found], np.take(output, nearest[found], axis=0))
         resolution_lost = int(np.count_nonzero(exact <= resolution_m))
+    # The last user of the output's tree among the built-ins: half a GiB on a KITTI-sized map, given
+    # back before the voxel protocols need their memory (a later user would build it again).
+    inputs.release()
     static_total = int(np.count_nonzero(static))
     kept_static = static_total - len(lost)
     return {

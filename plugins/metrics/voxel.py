@@ -17,7 +17,7 @@ percent. docs/metrics.md states each rule, with the source it follows and which 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -28,6 +28,10 @@ from dynbench.harness.evaluation import EvalInputs
 _AXIS_BITS = 21
 #: Grids of at most this many cells are kept as dense bitmaps (128 MiB of bools), else sorted keys.
 _DENSE_CELLS = 1 << 27
+#: Points per piece where a pass over a whole cloud would otherwise need (N,) temporaries.
+_CHUNK = 1 << 21
+#: Boxes of at most this many cells get the voxel-number lookup (a bit per cell: 128 MiB at most).
+_RANK_CELLS = 1 << 30
 #: Distances within this of the match radius are decided again by the documented float64 formula,
 #: so the k-d tree's own rounding never decides a point on the radius.
 _RADIUS_BAND_M = 1e-9
@@ -55,29 +59,45 @@ def pcl_voxel_indices(xyz: np.ndarray, voxel_m: float) -> np.ndarray:
     return out
 
 
-def _pack(indices: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """One int64 key per row of ``indices`` (relative to their minimum), and that minimum."""
-    low = indices.min(axis=0) if len(indices) else np.zeros(3, np.int64)
-    span = (indices.max(axis=0) - low) if len(indices) else np.zeros(3, np.int64)
-    if np.any(span >= 2**_AXIS_BITS):
-        raise ValueError("the cloud spans more voxels than the packed keys hold (2^21 per axis)")
-    keys = np.zeros(len(indices), dtype=np.int64)
-    for axis in range(3):
-        keys |= (indices[:, axis] - low[axis]) << (_AXIS_BITS * (2 - axis))
-    return keys, low
-
-
 @dataclass(frozen=True)
 class VoxelGrid:
-    """The ground truth grouped by voxel: ``order`` sorts the points by voxel key (stably, so a
-    subset keeps the relative order of its points), ``starts`` marks each voxel's first row."""
+    """The ground truth grouped by PCL voxel. ``order`` lists the points sorted by voxel key and,
+    within a voxel, by their ground-truth row (so any subset keeps its points' relative order);
+    voxel ``j`` is ``order[starts[j]: starts[j] + counts[j]]``, its key ``keys[j]`` (ascending)."""
 
     order: np.ndarray
     starts: np.ndarray
     counts: np.ndarray
-    voxel_of_sorted: np.ndarray
+    keys: np.ndarray
+    bits: tuple[int, int, int]
     centroids: np.ndarray  # (V, 3) float32
     labels: np.ndarray  # (V,) uint8
+    dims: tuple[int, int, int] = (0, 0, 0)
+    #: For a box of at most ``_RANK_CELLS`` cells: one bit per cell (occupied) packed in words, and
+    #: the occupied cells before each word, so a cell's voxel number is a lookup, not a search.
+    rank_words: np.ndarray | None = None
+    rank_before: np.ndarray | None = None
+
+    def find(self, columns: list[np.ndarray]) -> np.ndarray:
+        """The voxel number of each cell given by its axis indices (in range), -1 where unoccupied."""
+        if self.rank_words is not None:
+            cell = (columns[0] * self.dims[1] + columns[1]) * self.dims[2] + columns[2]
+            word = cell >> 6
+            below = (np.uint64(1) << (cell & 63).astype(np.uint64)) - np.uint64(1)
+            bits = self.rank_words[word]
+            occupied = (bits >> (cell & 63).astype(np.uint64)) & np.uint64(1)
+            rank = self.rank_before[word] + np.bitwise_count(bits & below).astype(np.int64)
+            return np.where(occupied.astype(bool), rank, -1)
+        wanted = self.pack(columns)
+        found = np.minimum(np.searchsorted(self.keys, wanted), len(self.keys) - 1)
+        return np.where(self.keys[found] == wanted, found, -1)
+
+    def axis_indices(self, keys: np.ndarray) -> list[np.ndarray]:
+        shifts = (self.bits[1] + self.bits[2], self.bits[2], 0)
+        return [(keys >> shifts[a]) & ((1 << self.bits[a]) - 1) for a in range(3)]
+
+    def pack(self, columns: list[np.ndarray]) -> np.ndarray:
+        return (columns[0] << (self.bits[1] + self.bits[2])) | (columns[1] << self.bits[2]) | columns[2]
 
 
 def _segment_starts(sorted_keys: np.ndarray) -> np.ndarray:
@@ -86,45 +106,182 @@ def _segment_starts(sorted_keys: np.ndarray) -> np.ndarray:
     return np.flatnonzero(first)
 
 
-def _centroids_and_labels(xyz_sorted: np.ndarray, labels_sorted: np.ndarray,
+def _centroids_and_labels(xyz: np.ndarray, labels: np.ndarray, rows: np.ndarray,
                           starts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Per run of rows (voxel): the float64 mean of its points rounded to float32 (PCL writes
-    float32 centroids), and the label of the point nearest to it (squared float64 distance of the
-    float32 values; the first such point in order on a tie)."""
-    counts = np.diff(np.append(starts, len(xyz_sorted)))
+    """Per run ``rows[starts[j]: starts[j + 1]]`` of ground-truth rows (a voxel): the float64
+    mean of its points rounded to float32 (PCL writes float32 centroids), and the label of the
+    point nearest to it (squared float64 distance of the float32 values; the first on a tie)."""
+    counts = np.diff(np.append(starts, len(rows)))
     centroids = np.empty((len(starts), 3), dtype=np.float32)
-    d2 = np.zeros(len(xyz_sorted), dtype=np.float64)
+    points = np.take(xyz, rows, axis=0)  # one pass in voxel order; everything after reads it in sequence
+    point_labels = labels[rows]
+    voxel_labels = point_labels[starts]
+    single = counts == 1  # a lone point is its own centroid and label: most voxels of a sparse map
+    centroids[single] = np.take(points, starts[single], axis=0)
+    multi = np.flatnonzero(~single)
+    if len(multi) == 0:
+        return centroids, voxel_labels
+    multi_counts = counts[multi]
+    positions = np.repeat(starts[multi] - np.concatenate([[0], np.cumsum(multi_counts)[:-1]]), multi_counts)
+    positions += np.arange(len(positions))
+    sub_points = np.take(points, positions, axis=0)
+    sub_labels = point_labels[positions]
+    del points, point_labels
+    sub_starts = np.concatenate([[0], np.cumsum(multi_counts)[:-1]])
+    d2 = np.zeros(len(sub_points), dtype=np.float64)
     for axis in range(3):
-        column = xyz_sorted[:, axis].astype(np.float64)
-        centroids[:, axis] = np.add.reduceat(column, starts) / counts
-        diff = column - np.repeat(centroids[:, axis].astype(np.float64), counts)
-        d2 += diff * diff
-    nearest = np.minimum.reduceat(d2, starts)
-    rows = np.arange(len(d2))
-    first_nearest = np.minimum.reduceat(np.where(d2 == np.repeat(nearest, counts), rows, len(d2)), starts)
-    return centroids, labels_sorted[first_nearest]
+        column = sub_points[:, axis].astype(np.float64)
+        mean = (np.add.reduceat(column, sub_starts) / multi_counts).astype(np.float32)
+        centroids[multi, axis] = mean
+        column -= np.repeat(mean.astype(np.float64), multi_counts)
+        d2 += column * column
+    nearest = np.minimum.reduceat(d2, sub_starts)
+    candidates = np.where(d2 == np.repeat(nearest, multi_counts), np.arange(len(d2)), len(d2))
+    voxel_labels[multi] = sub_labels[np.minimum.reduceat(candidates, sub_starts)]
+    return centroids, voxel_labels
+
+
+def _index_dtype(n: int):
+    return np.int32 if n < 2**31 else np.int64
 
 
 def pcl_voxel_grid(xyz: np.ndarray, labels: np.ndarray, voxel_m: float) -> VoxelGrid:
-    keys, _ = _pack(pcl_voxel_indices(xyz, voxel_m))
-    order = np.argsort(keys, kind="stable")
-    sorted_keys = keys[order]
-    starts = _segment_starts(sorted_keys)
-    counts = np.diff(np.append(starts, len(order)))
-    voxel_of_sorted = np.repeat(np.arange(len(starts), dtype=np.int64), counts)
-    centroids, voxel_labels = _centroids_and_labels(xyz[order], labels[order], starts)
-    return VoxelGrid(order, starts, counts, voxel_of_sorted, centroids, voxel_labels)
+    n = len(xyz)
+    inverse = np.float32(1.0) / np.float32(voxel_m)
+    # The index is monotonic in the coordinate: the box's corners come from the extreme points.
+    low, dims = [], []
+    for axis in range(3):
+        column = np.asarray(xyz[:, axis], dtype=np.float32)
+        lo = int(np.floor(column.min() * inverse)) if n else 0
+        hi = int(np.floor(column.max() * inverse)) if n else 0
+        low.append(lo)
+        dims.append(hi - lo + 1)
+    bits = tuple(max(1, (d - 1).bit_length()) for d in dims)
+    if sum(bits) > 63:
+        raise ValueError("the cloud spans more voxels than one int64 key holds")
+    row_bits = max(1, int(n).bit_length())
+    composite = sum(bits) + row_bits <= 63
+    keys = np.zeros(n, dtype=np.int64)
+    index = np.empty(n, dtype=np.int64)
+    product = np.empty(n, dtype=np.float32)
+    shifts = (bits[1] + bits[2], bits[2], 0)
+    for axis in range(3):
+        np.multiply(xyz[:, axis], inverse, out=product)
+        np.floor(product, out=product)
+        index[...] = product
+        index -= low[axis]
+        index <<= shifts[axis] + (row_bits if composite else 0)
+        keys |= index
+    del index, product
+    if composite:
+        # One sort of (key, row) packed together: several times faster than a stable argsort.
+        keys |= np.arange(n, dtype=np.int64)
+        keys.sort()
+        order = (keys & ((1 << row_bits) - 1)).astype(_index_dtype(n))
+        keys >>= row_bits
+    else:
+        order = np.argsort(keys, kind="stable").astype(_index_dtype(n))
+        keys = keys[order]
+    starts = _segment_starts(keys).astype(_index_dtype(n))
+    voxel_keys = keys[starts]
+    del keys
+    counts = np.diff(np.append(starts, n)).astype(_index_dtype(n))
+    centroids, voxel_labels = _centroids_and_labels(xyz, labels, order, starts)
+    dims_t = (dims[0], dims[1], dims[2])
+    cells = dims[0] * dims[1] * dims[2]
+    if cells > _RANK_CELLS:
+        return VoxelGrid(order, starts, counts, voxel_keys, bits, centroids, voxel_labels, dims_t)
+    axes = VoxelGrid(order, starts, counts, voxel_keys, bits, centroids, voxel_labels, dims_t).axis_indices(voxel_keys)
+    occupied = np.zeros(-(-cells // 64) * 64, dtype=bool)
+    occupied[(axes[0] * dims[1] + axes[1]) * dims[2] + axes[2]] = True
+    del axes
+    words = np.packbits(occupied, bitorder="little").view(np.uint64)
+    del occupied
+    before = np.concatenate([[0], np.cumsum(np.bitwise_count(words), dtype=np.int64)[:-1]])
+    return VoxelGrid(order, starts, counts, voxel_keys, bits, centroids, voxel_labels, dims_t, words, before)
 
 
+# Row gathers use np.take(axis=0): numpy's fancy indexing of an (N, 3) array is 2-3x slower.
 def _distances(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Row-wise Euclidean distance of float32 points, in float64, squares summed x, y, z."""
     diff = np.asarray(a, np.float64) - np.asarray(b, np.float64)
     return np.sqrt(diff[:, 0] * diff[:, 0] + diff[:, 1] * diff[:, 1] + diff[:, 2] * diff[:, 2])
 
 
+_NEIGHBOURS = np.array([(dx, dy, dz) for dx in (-1, 0, 1) for dy in (-1, 0, 1) for dz in (-1, 0, 1)], np.int64)
+#: Touched voxels matched at once (27 candidates each): bounds the temporaries to ~100 MB.
+_MATCH_CHUNK = 200_000
+
+
+@dataclass(frozen=True)
+class Estimate:
+    """The estimate's centroids and labels: the ground truth's own for voxels the method left
+    untouched, ``centroids`` / ``labels`` for the (sorted) ``changed`` voxels."""
+
+    grid: VoxelGrid
+    present: np.ndarray
+    changed: np.ndarray
+    centroids: np.ndarray
+    labels: np.ndarray
+
+    def _slots(self, voxels: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        slot = np.minimum(np.searchsorted(self.changed, voxels), max(len(self.changed) - 1, 0))
+        is_changed = (self.changed[slot] == voxels) if len(self.changed) else np.zeros(len(voxels), bool)
+        return slot, is_changed
+
+    def centroids_of(self, voxels: np.ndarray) -> np.ndarray:
+        out = np.take(self.grid.centroids, voxels, axis=0)
+        slot, is_changed = self._slots(voxels)
+        out[is_changed] = np.take(self.centroids, slot[is_changed], axis=0)
+        return out
+
+    def labels_of(self, voxels: np.ndarray) -> np.ndarray:
+        out = self.grid.labels[voxels]
+        slot, is_changed = self._slots(voxels)
+        out[is_changed] = self.labels[slot[is_changed]]
+        return out
+
+
+def _nearest_in_neighbourhood(estimate: Estimate, voxels: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """For each voxel of ``voxels``, the distance to the nearest estimate centroid in its 27
+    neighbouring voxels and that voxel (the lowest on a tie; ``inf, -1`` when there is none).
+
+    Exact for any match radius below the voxel size: an estimate centroid lies in the closed cube
+    of its voxel, so one closer than a voxel is in a neighbouring voxel."""
+    grid, present = estimate.grid, estimate.present
+    distance = np.full(len(voxels), np.inf)
+    partner = np.full(len(voxels), -1, dtype=np.int64)
+    limits = grid.dims
+    for lo in range(0, len(voxels), _MATCH_CHUNK):
+        chunk = voxels[lo: lo + _MATCH_CHUNK]
+        axes = grid.axis_indices(grid.keys[chunk])
+        best_d = np.full(len(chunk), np.inf)
+        best_j = np.full(len(chunk), len(grid.keys), dtype=np.int64)
+        queries = np.take(grid.centroids, chunk, axis=0)
+        for offset in _NEIGHBOURS:
+            moved = [axes[a] + offset[a] for a in range(3)]
+            valid = np.ones(len(chunk), dtype=bool)
+            for a in range(3):
+                valid &= (moved[a] >= 0) & (moved[a] < limits[a])
+            rows = np.flatnonzero(valid)
+            found = grid.find([m[rows] for m in moved])
+            hit = found >= 0
+            hit[hit] = present[found[hit]]
+            rows, found = rows[hit], found[hit]
+            d = _distances(np.take(queries, rows, axis=0), estimate.centroids_of(found))
+            better = (d < best_d[rows]) | ((d == best_d[rows]) & (found < best_j[rows]))
+            best_d[rows[better]] = d[better]
+            best_j[rows[better]] = found[better]
+        has = np.isfinite(best_d)
+        distance[lo: lo + len(chunk)][has] = best_d[has]
+        partner[lo: lo + len(chunk)][has] = best_j[has]
+    return distance, partner
+
+
 def _nearest(targets: np.ndarray, queries: np.ndarray, reach: float) -> tuple[np.ndarray, np.ndarray]:
     """For each query, (distance, index) of its nearest target by :func:`_distances`, the lowest
-    index among equally near ones; ``inf, -1`` beyond ``reach``."""
+    index among equally near ones; ``inf, -1`` beyond ``reach``. (A k-d tree: for match radii of a
+    voxel or more, where the neighbourhood search does not apply.)"""
     from pykdtree.kdtree import KDTree
 
     distance = np.full(len(queries), np.inf)
@@ -169,32 +326,34 @@ def evaluate_voxel_prpr(inputs: EvalInputs, voxel_m: float, match_distance_m: fl
     static_total = int(np.count_nonzero(~gt_dynamic_voxel))
     dynamic_total = len(grid.labels) - static_total
     kept_sorted = inputs.kept(transfer_distance_m)[grid.order]
-    kept_counts = np.add.reduceat(kept_sorted.astype(np.int64), grid.starts) if len(grid.starts) else np.zeros(0, np.int64)
+    kept_counts = np.add.reduceat(kept_sorted, grid.starts, dtype=np.int64) if len(grid.starts) else np.zeros(0, np.int64)
     untouched = kept_counts == grid.counts
-    touched_kept = ~untouched & (kept_counts > 0)
+    present = kept_counts > 0
 
     # The estimate: one centroid per voxel with a kept point; an untouched voxel's is the ground
     # truth's own (same points, same order, same sums), the others are computed from their kept points.
-    est_centroids = grid.centroids.copy()
-    est_labels = grid.labels.copy()
-    rows = np.flatnonzero(kept_sorted & touched_kept[grid.voxel_of_sorted])
-    if len(rows):
-        sub_starts = _segment_starts(grid.voxel_of_sorted[rows])
-        centroids, labels = _centroids_and_labels(inputs.gt_xyz[grid.order[rows]], gt_labels[grid.order[rows]], sub_starts)
-        voxels = grid.voxel_of_sorted[rows[sub_starts]]
-        est_centroids[voxels] = centroids
-        est_labels[voxels] = labels
-    present = kept_counts > 0
-    est_index = np.flatnonzero(present)
+    touched_present = np.flatnonzero(~untouched & present)
+    centroids, labels = np.zeros((0, 3), np.float32), np.zeros(0, np.uint8)
+    if len(touched_present):
+        positions = np.flatnonzero(kept_sorted & np.repeat(~untouched & present, grid.counts))
+        runs = kept_counts[touched_present]  # each such voxel's kept points, in voxel order
+        sub_starts = np.concatenate([[0], np.cumsum(runs)[:-1]])
+        centroids, labels = _centroids_and_labels(inputs.gt_xyz, gt_labels, grid.order[positions], sub_starts)
+    del kept_sorted
+    estimate = Estimate(grid, present, touched_present, centroids, labels)
 
     # Untouched voxels match themselves at distance 0; the rest look for their nearest estimate.
-    same_class = np.zeros(len(grid.labels), dtype=bool)
-    same_class[untouched] = True
+    same_class = untouched.copy()
     pending = np.flatnonzero(~untouched)
-    distance, nearest = _nearest(est_centroids[est_index], grid.centroids[pending], match_distance_m + 1e-6)
+    if match_distance_m < voxel_m:
+        distance, partner = _nearest_in_neighbourhood(estimate, pending)
+    else:
+        est_index = np.flatnonzero(present)
+        distance, nearest = _nearest(estimate.centroids_of(est_index), np.take(grid.centroids, pending, axis=0),
+                                     match_distance_m + 1e-6)
+        partner = np.where(nearest >= 0, est_index[np.maximum(nearest, 0)], -1)
     matched = distance < match_distance_m
-    partner = est_index[nearest[matched]]
-    same_class[pending[matched]] = est_labels[partner] == grid.labels[pending[matched]]
+    same_class[pending[matched]] = estimate.labels_of(partner[matched]) == grid.labels[pending[matched]]
     static_preserved = int(np.count_nonzero(same_class & ~gt_dynamic_voxel))
     dynamic_preserved = int(np.count_nonzero(same_class & gt_dynamic_voxel))
     return {
@@ -203,7 +362,7 @@ def evaluate_voxel_prpr(inputs: EvalInputs, voxel_m: float, match_distance_m: fl
         "dynamic_voxels": dynamic_total,
         "static_preserved": static_preserved,
         "dynamic_preserved": dynamic_preserved,
-        "estimate_voxels": len(est_index),
+        "estimate_voxels": int(np.count_nonzero(present)),
     }
 
 
@@ -220,43 +379,61 @@ def freedom_voxel_indices(xyz: np.ndarray, voxel_m: float) -> np.ndarray:
 @dataclass(frozen=True)
 class VoxelSets:
     """The ground truth's occupied voxels: any static point makes a voxel static; a voxel with
-    dynamic points only is dynamic. ``lookup`` says, for other indices, which voxel they hit."""
+    dynamic points only is dynamic. ``static`` and ``dynamic`` are bools per cell of the ground
+    truth's box (``dense``) or sorted cell numbers."""
 
     low: np.ndarray
     dims: np.ndarray
-    static: np.ndarray  # dense: bool per cell; sparse: sorted keys
+    static: np.ndarray
     dynamic: np.ndarray
     dense: bool
 
-    def flat(self, indices: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Cell numbers of ``indices`` inside the ground truth's box, and which rows those are."""
-        rel = indices - self.low
-        inside = np.all((rel >= 0) & (rel < self.dims), axis=1)
-        rel = rel[inside]
-        if self.dense:
-            flat = (rel[:, 0] * self.dims[1] + rel[:, 1]) * self.dims[2] + rel[:, 2]
-        else:
-            flat = (rel[:, 0] << (2 * _AXIS_BITS)) | (rel[:, 1] << _AXIS_BITS) | rel[:, 2]
-        return flat, inside
+    def flat(self, xyz: np.ndarray, voxel_m: float) -> np.ndarray:
+        """The cell numbers of the points of ``xyz`` inside the ground truth's box (FreeDOM's
+        voxel index, one axis at a time, in place: no (N, 3) temporaries)."""
+        inverse = 1.0 / float(voxel_m)
+        flat = np.zeros(len(xyz), dtype=np.int64)
+        inside = np.ones(len(xyz), dtype=bool)
+        column = np.empty(len(xyz), dtype=np.float64)
+        index = np.empty(len(xyz), dtype=np.int64)
+        for axis in range(3):
+            np.multiply(xyz[:, axis], inverse, out=column, dtype=np.float64)
+            np.floor(column, out=column)
+            index[...] = column
+            index -= self.low[axis]
+            inside &= (index >= 0) & (index < self.dims[axis])
+            if self.dense:
+                flat *= self.dims[axis]
+                flat += index
+            else:
+                index <<= _AXIS_BITS * (2 - axis)
+                flat |= index
+        return flat if inside.all() else flat[inside]
 
 
 def strict_voxel_sets(xyz: np.ndarray, labels: np.ndarray, voxel_m: float) -> VoxelSets:
-    indices = freedom_voxel_indices(xyz, voxel_m)
-    low = indices.min(axis=0) if len(indices) else np.zeros(3, np.int64)
-    dims = (indices.max(axis=0) - low + 1) if len(indices) else np.ones(3, np.int64)
+    if len(xyz):
+        low = np.array([np.floor(np.float64(xyz[:, a].min()) * (1.0 / voxel_m)) for a in range(3)], np.int64)
+        high = np.array([np.floor(np.float64(xyz[:, a].max()) * (1.0 / voxel_m)) for a in range(3)], np.int64)
+    else:
+        low, high = np.zeros(3, np.int64), np.zeros(3, np.int64)
+    dims = high - low + 1
     dense = int(np.prod(dims)) <= _DENSE_CELLS
     if not dense and np.any(dims > 2**_AXIS_BITS):
         raise ValueError("the ground truth spans more voxels than the packed keys hold (2^21 per axis)")
-    sets = VoxelSets(low, dims, np.zeros(0), np.zeros(0), dense)
-    flat, _ = sets.flat(indices)
-    is_static = labels == 0
+    empty = VoxelSets(low, dims, np.zeros(0), np.zeros(0), dense)
     if dense:
         static = np.zeros(int(np.prod(dims)), dtype=bool)
-        static[flat[is_static]] = True
         dynamic = np.zeros(int(np.prod(dims)), dtype=bool)
-        dynamic[flat[~is_static]] = True
+        for lo in range(0, len(xyz), _CHUNK):  # in pieces: the temporaries stay small
+            flat = empty.flat(xyz[lo: lo + _CHUNK], voxel_m)
+            is_static = labels[lo: lo + _CHUNK] == 0
+            static[flat[is_static]] = True
+            dynamic[flat[~is_static]] = True
         dynamic &= ~static
     else:
+        flat = empty.flat(xyz, voxel_m)
+        is_static = labels == 0
         static = np.unique(flat[is_static])
         dynamic = np.setdiff1d(np.unique(flat[~is_static]), static, assume_unique=True)
     return VoxelSets(low, dims, static, dynamic, dense)
@@ -265,16 +442,17 @@ def strict_voxel_sets(xyz: np.ndarray, labels: np.ndarray, voxel_m: float) -> Vo
 def evaluate_strict_voxel(inputs: EvalInputs, voxel_m: float) -> dict[str, Any]:
     sets = inputs.derive(("strict_voxel_sets", float(voxel_m)),
                          lambda: strict_voxel_sets(inputs.gt_xyz, inputs.gt_labels, voxel_m))
-    flat, _ = sets.flat(freedom_voxel_indices(inputs.output_points(), voxel_m))
+    points = inputs.output_points()
     if sets.dense:
         occupied = np.zeros(len(sets.static), dtype=bool)
-        occupied[flat] = True
+        for lo in range(0, len(points), _CHUNK):
+            occupied[sets.flat(points[lo: lo + _CHUNK], voxel_m)] = True
         static_total, dynamic_total = int(np.count_nonzero(sets.static)), int(np.count_nonzero(sets.dynamic))
         static_preserved = int(np.count_nonzero(occupied & sets.static))
         dynamic_preserved = int(np.count_nonzero(occupied & sets.dynamic))
         output_voxels = int(np.count_nonzero(occupied))
     else:
-        occupied = np.unique(flat)
+        occupied = np.unique(sets.flat(points, voxel_m))
         static_total, dynamic_total = len(sets.static), len(sets.dynamic)
         static_preserved = len(np.intersect1d(occupied, sets.static, assume_unique=True))
         dynamic_preserved = len(np.intersect1d(occupied, sets.dynamic, assume_unique=True))

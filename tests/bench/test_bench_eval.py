@@ -1,9 +1,11 @@
 """``dynbench eval`` on a KITTI-00-sized case: 17.4 M ground-truth points, a 17 M-point cleaned map.
 
 Run: ``.venv/bin/pytest tests/bench/test_bench_eval.py --benchmark-only -s``
-Prints the seconds of the whole point-wise evaluation (reading both PCDs included) and of the
-cleaned-map transfer alone, and the peak memory of the process that did it (a fresh subprocess,
-so the test's own memory is not counted). Target on a 2-core machine: under 30 s, under 6 GiB.
+Prints the seconds of reading both PCDs, of the cleaned-map transfer (the scoring contract every
+metric shares) and of each registered metric after it, and the peak memory of the process that did
+it (a fresh subprocess, so the test's own memory is not counted) after each step: the peak grows
+only where a step needed more than all before it. Issue 15's target on 2 cores: all metrics in
+10 s and 2 GiB.
 
 The case is built to look like a real method output: the map is 17.4 M points in a
 300 m x 300 m x 8 m block, 500 k of them dynamic; the cleaned map drops 400 k points (360 k
@@ -28,17 +30,29 @@ REMOVED_DYNAMIC, REMOVED_STATIC, DYNAMIC = 360_000, 40_000, 500_000
 EVAL_IN_CHILD = r"""
 import json, resource, sys, time
 from dynbench.harness.evaluation import EvalInputs
-from dynbench.plugins.metrics.config import TRANSFER_DISTANCE_M
-from dynbench.plugins.metrics.pointwise import evaluate_pointwise
+from dynbench.harness.registry import get_registry
+from dynbench.harness.transfer import TRANSFER_DISTANCE_M
+
+def peak_gib():
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**20
+
+steps = []
 start = time.perf_counter()
 inputs = EvalInputs.load(sys.argv[1], sys.argv[2])
-loaded = time.perf_counter()
+steps.append(("read", time.perf_counter() - start, peak_gib()))
+t = time.perf_counter()
 inputs.predicted_dynamic(TRANSFER_DISTANCE_M)
-transferred = time.perf_counter()
-scores = evaluate_pointwise(inputs, TRANSFER_DISTANCE_M)
-done = time.perf_counter()
-print(json.dumps({"read_s": loaded - start, "transfer_s": transferred - loaded, "total_s": done - start,
-                  "peak_rss_gib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**20, "scores": scores}))
+steps.append(("transfer", time.perf_counter() - t, peak_gib()))
+results = {}
+for spec in get_registry().metrics:
+    t = time.perf_counter()
+    try:
+        results[spec.name] = dict(spec.evaluate(inputs))
+    except Exception as why:  # noqa: BLE001 - NotApplicable: reported, not timed as a metric
+        results[spec.name] = {"not_applicable": str(why)}
+    steps.append((spec.name, time.perf_counter() - t, peak_gib()))
+print(json.dumps({"steps": steps, "total_s": time.perf_counter() - start, "peak_rss_gib": peak_gib(),
+                  "results": results}))
 """
 
 
@@ -86,11 +100,14 @@ def test_eval_kitti_sized(benchmark, kitti_sized_case):
 
     benchmark.pedantic(evaluate_in_a_fresh_process, rounds=1, iterations=1)
     run = runs[-1]
-    print(f"\neval of {GT_POINTS} gt points vs {num_cleaned} cleaned-map points: "
-          f"total {run['total_s']:.1f} s (read {run['read_s']:.1f} s, transfer {run['transfer_s']:.1f} s), "
-          f"peak memory {run['peak_rss_gib']:.2f} GiB")
-    scores = run["scores"]
+    print(f"\neval of {GT_POINTS} gt points vs {num_cleaned} cleaned-map points, every metric: "
+          f"total {run['total_s']:.1f} s, peak memory {run['peak_rss_gib']:.2f} GiB")
+    for name, seconds, peak in run["steps"]:
+        print(f"  {name:<16} {seconds:6.2f} s   peak so far {peak:.2f} GiB")
+    scores = run["results"]["pointwise"]
     # A removed point still counts as kept when another kept point happens to be within 0.05 m
     # (about 1 % at this density), so the counts are a little under the design.
     assert 0.97 * REMOVED_DYNAMIC <= scores["TP"] <= REMOVED_DYNAMIC
     assert 0.97 * REMOVED_STATIC <= scores["FP"] <= REMOVED_STATIC + 100
+    for protocol in ("voxel_prpr", "strict_voxel"):
+        assert run["results"][protocol]["PR"] > 99.0, protocol
