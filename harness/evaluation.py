@@ -95,6 +95,13 @@ class EvalInputs:
         :meth:`predicted_dynamic`, by the same scoring contract."""
         return ~self.predicted_dynamic(transfer_distance_m)
 
+    def gt_cells(self, transfer_distance_m: float = TRANSFER_DISTANCE_M):
+        """The transfer's cell index of the ground truth (per point), cached with the ground truth."""
+        from dynbench.harness.transfer import transfer_cell_index
+
+        key = float(transfer_distance_m)
+        return self.derive(("transfer_cells", key), lambda: transfer_cell_index(self.gt_xyz, key))
+
     def output_tree(self):
         """A k-d tree (pykdtree, float64) over a cleaned map's points, built when first asked for
         and kept until :meth:`release`: the transfer and the metrics that search the output share it."""
@@ -138,12 +145,9 @@ class EvalInputs:
             return self.output.labels == 1
         key = float(transfer_distance_m)
         if key not in self._predicted:
-            from dynbench.harness.transfer import removed_by_cleaned_map, transfer_cell_index
+            from dynbench.harness.transfer import removed_by_cleaned_map
 
-            def make_cells():
-                return transfer_cell_index(self.gt_xyz, key)
-
-            cells = self.derive(("transfer_cells", key), make_cells)
+            cells = self.gt_cells(key)
             self._predicted[key] = removed_by_cleaned_map(self.gt_xyz, self.output.points, key, gt_cells=cells,
                                                           output_tree=self.output_tree)
         return self._predicted[key]

@@ -38,10 +38,27 @@ def test_table_shows_accuracies_and_counts(case):
     seq_dir, cleaned, _ = case
     result = run_cli(str(seq_dir), str(cleaned))
     assert result.exit_code == 0, result.output
-    assert "SA  93.33  DA  40.00  AA  61.10  HA  56.00   [%]" in result.output
+    assert "SA  93.33  DA  40.00  AA  61.10  HA  56.00  F1  50.00   [%]" in result.output
     assert "TP 4  FP 2  TN 28  FN 6   (static 30, dynamic 10)" in result.output
     assert "not applicable: cleaned_map.pcd has no per-point 'score' column" in result.output
     assert "FN to nearest TP: 6 points" in result.output
+
+
+def test_the_voxel_protocols_are_shown_and_chosen_by_name(case):
+    seq_dir, cleaned, _ = case
+    result = run_cli(str(seq_dir), str(cleaned))
+    assert result.exit_code == 0, result.output
+    # 1 m apart: every point its own voxel, so the voxel protocols count what the points do.
+    assert result.output.count("PR  93.33  RR  40.00  F1  56.00   [%]") == 2
+    assert "voxels: static 30 (28 preserved), dynamic 10 (6 preserved)" in result.output
+    assert "not applicable: cleaned_map.pcd has no per-point labels" in result.output
+    assert "static lost 2: 0 to the output's resolution" in result.output
+    chosen = run_cli(str(seq_dir), str(cleaned), "--json", "--metric", "voxel_prpr", "--metric", "strict_voxel")
+    payload = json.loads(chosen.output)["metrics"]
+    assert list(payload) == ["voxel_prpr", "strict_voxel"]
+    assert payload["voxel_prpr"]["config_id"].startswith("voxel_prpr@1:")
+    refused = run_cli(str(seq_dir), str(cleaned), "--metric", "per_scan_iou")
+    assert refused.exit_code == 1 and "does not apply" in refused.output
 
 
 def test_json_for_scripts_with_one_metric(case):

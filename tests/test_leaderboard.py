@@ -109,6 +109,49 @@ def test_the_cli_renders_a_store_and_prints_table_one(tmp_path):
     assert (tmp_path / "store" / "runs.parquet").is_file() and out.is_file()
 
 
+def _with_protocols(store: ResultsStore) -> ResultsStore:
+    """The fixture's records, each finished run also scored in the voxel protocols."""
+    for record in store.records():
+        if record["status"] != "ok":
+            continue
+        sa = record["metrics"]["pointwise"]["SA"]
+        record["metrics"]["pointwise"].update(HA=50.0, F1=25.0)
+        record["metrics"]["voxel_prpr"] = {"PR": sa - 1, "RR": 70.0, "F1": 80.0}
+        record["metrics"]["strict_voxel"] = {"PR": sa - 2, "RR": 71.0, "F1": 81.0}
+        record["metrics"]["resolution_loss"] = {"SA_without_resolution_loss": sa + 0.25}
+        store.write_record(record)  # replaces the key's record
+    return store
+
+
+def test_the_protocol_table_lists_the_reference_methods_in_every_protocol(tmp_path):
+    plain = render_markdown(fixture_store(tmp_path / "plain"), datasets=["sim/a", "sim/b"])
+    assert "Protocol comparison" not in plain  # records without the voxel protocols: the page as before
+    page = render_markdown(_with_protocols(fixture_store(tmp_path / "store")), datasets=["sim/a", "sim/b"])
+    assert page.index("## Table II") < page.index("## Protocol comparison") < page.index("## Figures")
+    assert page.split("## Protocol comparison")[0] == plain.split("## Figures")[0]  # the tables above unchanged
+    assert "| alpha* | sim/a | 99.50 | 40.25 | 63.29 | 50.00 | 25.00 | 98.50 | 70.00 | 80.00 | 97.50 | 71.00 | 81.00 | 99.75 |" in page
+    protocol = page.split("## Protocol comparison")[1].split("## Figures")[0]
+    assert "| beta | sim/a |" in protocol and "| beta | sim/b |" not in protocol  # the failed run has no row
+    assert "| base |" not in protocol  # sanity baselines are not compared
+
+
+def test_metric_chooses_what_table_one_shows(tmp_path):
+    _with_protocols(fixture_store(tmp_path / "store"))
+    out = tmp_path / "LB.md"
+    result = _cli(["leaderboard", str(tmp_path / "store"), "--out", str(out), "--no-plots",
+                   "--datasets", "sim/a", "--metric", "voxel_prpr", "--metric", "strict_voxel"])
+    assert result.exit_code == 0, result.output
+    lines = result.stdout.splitlines()
+    assert lines[0] == "| Methods | sim/a PR ↑ | sim/a RR ↑ | sim/a F1 ↑ |"
+    assert "| alpha* | **98.50** | **70.00** | **80.00** |" in lines and "| beta | 89.00 | **70.00** | **80.00** |" in lines
+    page = out.read_text()
+    assert "## Table I: SA / DA / AA per dataset" in page  # the point-wise Table I stays first
+    assert "## Table I, voxel_prpr: PR / RR / F1 per dataset" in page
+    assert "## Table I, strict_voxel: PR / RR / F1 per dataset" in page
+    unknown = _cli(["leaderboard", str(tmp_path / "store"), "--out", str(out), "--metric", "nonsense"])
+    assert unknown.exit_code == 1 and "unknown metric 'nonsense'" in unknown.output
+
+
 def test_a_folder_that_is_not_a_store_is_an_error(tmp_path):
     result = _cli(["leaderboard", str(tmp_path)])
     assert result.exit_code == 1 and "STORE.json" in result.output

@@ -294,6 +294,11 @@ def test_resolution_loss_against_brute_force_and_the_radius():
     assert result["SA"] == pytest.approx(evaluate_pointwise(inputs, 0.05)["SA"])
     estimated = evaluate_resolution_loss(inputs, 0.05, None, 1000)
     assert estimated["resolution_m"] == pytest.approx(0.25, abs=1e-6)  # the voxel-centre spacing
+    assert estimated["raw_point_share"] == 0.0
+    # Raw points kept (a sparse cloud: its spacing is no voxel size): nothing is resolution loss.
+    raw = evaluate_resolution_loss(inputs_for(gt, labels, cleaned=gt[labels == 0][::2]), 0.05, None, 1000)
+    assert (raw["raw_point_share"], raw["resolution_m"], raw["resolution_lost"]) == (1.0, 0.0, 0)
+    assert raw["static_lost"] > 0 and raw["false_removals"] == raw["static_lost"]
 
     # A lost point exactly at the radius counts as resolution loss (inclusive); one float step out does not.
     gt = np.float32([[0, 0, 0], [10, 0, 0]])

@@ -69,6 +69,31 @@ def output_resolution(output_xyz: np.ndarray, tree, sample: int) -> float:
     return float(np.median(distances[:, 1]))
 
 
+def share_of_ground_truth_points(inputs: EvalInputs, output_xyz: np.ndarray, sample: int) -> float:
+    """The share of an evenly strided sample of output points that are ground-truth points
+    exactly (all three float32 coordinates equal): 1 for a method that keeps raw points."""
+    if len(output_xyz) == 0 or len(inputs.gt_xyz) == 0:
+        return 0.0
+    from dynbench.harness.transfer import _cell_keys
+
+    rows = np.unique(np.linspace(0, len(output_xyz) - 1, min(sample, len(output_xyz))).round().astype(np.int64))
+    points = np.take(output_xyz, rows, axis=0)
+    cells = inputs.gt_cells()
+    if not cells.usable:
+        return 0.0
+    inside = np.ones(len(points), dtype=bool)
+    keys = _cell_keys(points, cells.origin, cells.cell_m, inside)
+    # An equal point has the same cube: compare with the ground-truth points of that cube only.
+    lo = np.searchsorted(cells.sorted_keys, keys, "left")
+    hi = np.where(inside, np.searchsorted(cells.sorted_keys, keys, "right"), lo)
+    counts = hi - lo
+    owner = np.repeat(np.arange(len(points)), counts)
+    within = np.arange(int(counts.sum())) - np.repeat(np.cumsum(counts) - counts, counts)
+    candidates = cells.order[np.repeat(lo, counts) + within]
+    equal = np.all(np.take(inputs.gt_xyz, candidates, axis=0) == np.take(points, owner, axis=0), axis=1)
+    return float(np.count_nonzero(np.bincount(owner[equal], minlength=len(points)))) / len(points)
+
+
 def evaluate_resolution_loss(inputs: EvalInputs, transfer_distance_m: float, resolution_m: float | None,
                              resolution_sample: int) -> dict[str, Any]:
     if inputs.output.kind != "cleaned_map":
@@ -77,8 +102,11 @@ def evaluate_resolution_loss(inputs: EvalInputs, transfer_distance_m: float, res
     static = ~inputs.gt_dynamic
     lost = np.flatnonzero(static & inputs.predicted_dynamic(transfer_distance_m))
     tree = inputs.output_tree() if len(output) else None
+    raw_share = share_of_ground_truth_points(inputs, output, resolution_sample)
     if resolution_m is None:
-        resolution_m = output_resolution(output, tree, resolution_sample) if tree is not None else 0.0
+        # A method that keeps raw points has no voxelization of its own to lose points to.
+        raw = raw_share >= 0.5
+        resolution_m = 0.0 if raw or tree is None else output_resolution(output, tree, resolution_sample)
     resolution_lost = 0
     if len(lost) and tree is not None and resolution_m > transfer_distance_m:
         queries = np.take(inputs.gt_xyz, lost, axis=0)
@@ -95,6 +123,7 @@ def evaluate_resolution_loss(inputs: EvalInputs, transfer_distance_m: float, res
     kept_static = static_total - len(lost)
     return {
         "resolution_m": resolution_m,
+        "raw_point_share": raw_share,
         "static_lost": len(lost),
         "resolution_lost": resolution_lost,
         "false_removals": len(lost) - resolution_lost,
