@@ -253,6 +253,38 @@ def _check_binary(labels: np.ndarray, path: Path, what: str) -> None:
         raise InputError(f"has {bad} {what}s outside {{0, 1}} (e.g. {examples})", path)
 
 
+#: The bird's-eye raster of a run's outcome: this many cells along the longer side of the box.
+OUTCOME_RASTER_CELLS = 400
+#: Outcome classes, in the raster's first axis: static kept, static removed, dynamic kept, removed.
+OUTCOME_CLASSES = ("TN", "FP", "FN", "TP")
+
+
+def outcome_arrays(inputs: EvalInputs, predicted: np.ndarray) -> dict[str, np.ndarray]:
+    """The per-point outcome of a run, compactly, for the results store: the predicted and the
+    true class of every ground-truth point (packed bits; with both, TP / FP / TN / FN), and a
+    bird's-eye raster of each outcome's point count over the ground truth's 1st-99th percentile
+    box in x and y, so a renderer draws the maps without reading the ground truth."""
+    xyz, truth = inputs.gt_xyz, inputs.gt_dynamic
+    arrays = {"packed": np.packbits(predicted), "truth_packed": np.packbits(truth), "n": np.int64(len(truth))}
+    if len(xyz) == 0:
+        return arrays
+    step = max(1, len(xyz) // 1_000_000)  # percentiles of an evenly strided sample: the same box every time
+    sample = xyz[::step, :2].astype(np.float64)
+    low, high = np.percentile(sample, 1, axis=0), np.percentile(sample, 99, axis=0)
+    span = np.maximum(high - low, 1e-6)
+    cell = float(span.max()) / OUTCOME_RASTER_CELLS
+    shape = np.maximum(np.ceil(span / cell).astype(np.int64), 1)
+    ix = np.floor((xyz[:, 0] - low[0]) / cell).astype(np.int64)
+    iy = np.floor((xyz[:, 1] - low[1]) / cell).astype(np.int64)
+    inside = (ix >= 0) & (ix < shape[0]) & (iy >= 0) & (iy < shape[1])
+    outcome = truth.astype(np.int64) * 2 + predicted.astype(np.int64)  # TN 0, FP 1, FN 2, TP 3
+    flat = (outcome * shape[0] + ix) * shape[1] + iy
+    counts = np.bincount(flat[inside], minlength=4 * int(shape[0]) * int(shape[1]))
+    arrays["raster"] = counts.reshape(4, int(shape[0]), int(shape[1])).astype(np.uint32)
+    arrays["raster_box"] = np.array([low[0], low[1], low[0] + shape[0] * cell, low[1] + shape[1] * cell])
+    return arrays
+
+
 def evaluate(
     seq_dir: str | Path, output_path: str | Path, metrics: Iterable[str] | None = None
 ) -> dict[str, dict[str, Any]]:

@@ -96,20 +96,20 @@ def machine_info() -> dict[str, Any]:
 
 def _score(seq_dir: Path, output_path: Path):
     """The metrics, and the predicted labels from the same loaded inputs (one load, not two)."""
-    from dynbench.harness.evaluation import EvalInputs, evaluate_inputs
+    from dynbench.harness.evaluation import EvalInputs, evaluate_inputs, outcome_arrays
     from dynbench.harness.transfer import TRANSFER_DISTANCE_M
 
     inputs = EvalInputs.load(seq_dir, output_path)
     metrics = evaluate_inputs(inputs)
     # The stored per-point outcome is the scoring contract's, whatever the metrics' own settings.
-    return metrics, inputs.predicted_dynamic(TRANSFER_DISTANCE_M)
+    return metrics, outcome_arrays(inputs, inputs.predicted_dynamic(TRANSFER_DISTANCE_M))
 
 
-def _packed(mask) -> bytes:
+def _packed(arrays) -> bytes:
     import numpy as np
 
     buffer = io.BytesIO()
-    np.savez_compressed(buffer, packed=np.packbits(mask.astype(bool)), n=np.int64(len(mask)))
+    np.savez_compressed(buffer, **arrays)
     return buffer.getvalue()
 
 

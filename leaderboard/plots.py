@@ -2,9 +2,9 @@
 
 - :func:`plot_error_distance`: the seed paper's Fig. 5, per dataset: for each method, the share of
   its false negatives by distance to the nearest true positive, with its 10th percentile dashed.
-- :func:`plot_bev`: per dataset, a bird's-eye view of every method's result on the ground-truth
-  map: kept static points grey, kept dynamic points (ghosts, FN) red, removed dynamic (TP) green,
-  removed static (FP) blue.
+- :func:`plot_bev`: per dataset, a bird's-eye view of every method's result, drawn from the outcome
+  raster its run stored: kept static points grey, kept dynamic points (ghosts, FN) red, removed
+  dynamic (TP) green, removed static (FP) blue.
 """
 
 from __future__ import annotations
@@ -69,42 +69,37 @@ def plot_error_distance(dataset: str, curves: Sequence[tuple[str, dict]], path: 
     return _save(fig, path, dpi)
 
 
-def plot_bev(dataset: str, gt_xyz: np.ndarray, gt_labels: np.ndarray,
-             panels: Sequence[tuple[str, np.ndarray | None]], path: Path, dpi: int = 90,
-             max_static: int = 120_000) -> Path:
-    """One panel per method: ``predicted`` is its removed/dynamic flag per ground-truth point."""
+def plot_bev(dataset: str, panels: Sequence[tuple[str, dict | None]], path: Path, dpi: int = 90) -> Path:
+    """One panel per method, from the outcome raster its run stored (``raster``: point counts of
+    TN, FP, FN, TP per cell; ``raster_box``: x0, y0, x1, y1). A cell shows its most telling
+    outcome: a ghost kept (FN) over a removed dynamic point (TP) over a static point removed (FP)
+    over static kept (TN)."""
     plt = _pyplot()
     columns = min(4, max(1, len(panels)))
     rows = math.ceil(len(panels) / columns)
-    lo = np.percentile(gt_xyz[:, :2], 1, axis=0) if len(gt_xyz) else np.zeros(2)
-    hi = np.percentile(gt_xyz[:, :2], 99, axis=0) if len(gt_xyz) else np.ones(2)
-    span = np.maximum(hi - lo, 1e-6)
+    box = next((np.asarray(o["raster_box"], float) for _, o in panels if o is not None), np.array([0, 0, 1, 1.0]))
+    span = np.maximum(box[2:] - box[:2], 1e-6)
     panel_h = float(np.clip(4.2 * span[1] / span[0], 1.6, 5.5)) + 0.35  # + the panel's title
     fig, axes = plt.subplots(rows, columns, figsize=(4.2 * columns, panel_h * rows + 0.6), squeeze=False)
-    dynamic = gt_labels == 1
-    static_index = np.flatnonzero(~dynamic)
-    step = max(1, int(math.ceil(len(static_index) / max_static)))
-    shown_static = np.zeros(len(gt_labels), bool)
-    shown_static[static_index[::step]] = True
-    for ax, (label, predicted) in zip(axes.flat, panels):
+    background = np.array([1.0, 1.0, 1.0])
+    rgb = {name: np.array([int(COLOURS[name][i: i + 2], 16) / 255 for i in (1, 3, 5)]) for name in COLOURS}
+    for ax, (label, outcome) in zip(axes.flat, panels):
         ax.set_aspect("equal")
         ax.set_xticks([])
         ax.set_yticks([])
-        ax.set_xlim(lo[0], hi[0])
-        ax.set_ylim(lo[1], hi[1])
-        if predicted is None or len(predicted) != len(gt_labels):
-            ax.set_title(f"{label}: no labels stored", fontsize=8)
+        ax.set_xlim(box[0], box[2])
+        ax.set_ylim(box[1], box[3])
+        if outcome is None:
+            ax.set_title(f"{label}: no outcome stored", fontsize=8)
             continue
-        classes = {
-            "TN": shown_static & ~predicted,
-            "FP": ~dynamic & predicted,
-            "FN": dynamic & ~predicted,
-            "TP": dynamic & predicted,
-        }
-        for name, size in (("TN", 0.05), ("FP", 0.25), ("TP", 0.4), ("FN", 0.4)):
-            mask = classes[name]
-            ax.scatter(gt_xyz[mask, 0], gt_xyz[mask, 1], s=size, c=COLOURS[name], linewidths=0, rasterized=True)
-        counts = {name: int(np.count_nonzero(classes[name])) for name in ("TP", "FP", "FN")}
+        raster = np.asarray(outcome["raster"])  # (4, nx, ny): TN, FP, FN, TP
+        image = np.broadcast_to(background, raster.shape[1:] + (3,)).copy()
+        for index, name in ((0, "TN"), (1, "FP"), (3, "TP"), (2, "FN")):  # later ones win
+            image[raster[index] > 0] = rgb[name]
+        x0, y0, x1, y1 = np.asarray(outcome["raster_box"], float)
+        ax.imshow(image.transpose(1, 0, 2), origin="lower", extent=(x0, x1, y0, y1), interpolation="nearest")
+        # The whole map's counts when the run stored them (the raster covers the central 98 %).
+        counts = outcome.get("counts") or {name: int(raster[i].sum()) for i, name in ((3, "TP"), (1, "FP"), (2, "FN"))}
         ax.set_title(f"{label}: TP {counts['TP']}  FP {counts['FP']}  FN {counts['FN']}", fontsize=8)
     for ax in list(axes.flat)[len(panels):]:
         ax.axis("off")

@@ -129,7 +129,9 @@ def _plot_name(kind: str, dataset: str) -> str:
     return f"{PLOTS_DIR}/{kind}_{slug(dataset)}.png"
 
 
-def _load_predicted(store: ResultsStore, record: dict[str, Any]):
+def _load_outcome(store: ResultsStore, record: dict[str, Any]) -> dict[str, Any] | None:
+    """The run's stored outcome raster (``raster``, ``raster_box``), or ``None`` when the store has
+    none for it (a remote run's folder, or a store written before the raster was kept)."""
     import numpy as np
 
     from dynbench.harness.results.keys import RunKey
@@ -137,8 +139,11 @@ def _load_predicted(store: ResultsStore, record: dict[str, Any]):
     path = store.run_dir(RunKey.from_dict(record["key"])) / PREDICTED_FILE
     try:
         with np.load(io.BytesIO(path.read_bytes())) as data:
-            n = int(data["n"])
-            return np.unpackbits(data["packed"], count=n).astype(bool)
+            predicted, truth = data["packed"], data["truth_packed"]
+            counts = {"TP": int(np.bitwise_count(predicted & truth).sum()),
+                      "FP": int(np.bitwise_count(predicted & ~truth).sum()),
+                      "FN": int(np.bitwise_count(~predicted & truth).sum())}
+            return {"raster": data["raster"], "raster_box": data["raster_box"], "counts": counts}
     except (OSError, KeyError, ValueError):
         return None
 
@@ -161,19 +166,16 @@ def write_plots(store: ResultsStore, selection: Selection, out_dir: Path, *, bev
         written["error_distance"].append(dataset)
         if not bev:
             continue
-        panels, seq_path = [], None
+        # Drawn from what each run stored (its outcome raster): the ground truth is not read.
+        panels = []
         for method in selection.methods:
             record = selection.get(method, dataset)
             if record is None or record["status"] != "ok":
                 continue
-            seq_path = seq_path or record["dataset"]["path"]
-            panels.append((_label(record), _load_predicted(store, record)))
-        if not panels or seq_path is None or not Path(seq_path).is_dir():
+            panels.append((_label(record), _load_outcome(store, record)))
+        if not any(outcome is not None for _, outcome in panels):
             continue
-        from dynbench.datasets.io import read_ground_truth
-
-        gt_xyz, gt_labels = read_ground_truth(Path(seq_path))
-        plot_bev(dataset, gt_xyz, gt_labels, panels, out_dir / _plot_name("bev", dataset))
+        plot_bev(dataset, panels, out_dir / _plot_name("bev", dataset))
         written["bev"].append(dataset)
     return written
 

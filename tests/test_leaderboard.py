@@ -67,19 +67,24 @@ def test_rerunning_a_pair_shows_the_newest_record(tmp_path):
     assert "| alpha* | 11.00 | 22.00 | 15.56 |" in render_markdown(store, datasets=["sim/a"])
 
 
-def test_the_figures_are_written_and_linked(tmp_path):
+def test_the_figures_are_written_and_linked_from_the_store_alone(tmp_path):
+    import shutil
+
+    from dynbench.datasets.io import read_ground_truth
+    from dynbench.harness.evaluation import EvalInputs, MethodOutput, outcome_arrays
+
     seq = write_tiny_sequence(tmp_path / "tiny", seed=3)
     store = fixture_store(tmp_path / "store", seq)
-    from dynbench.datasets.io import read_ground_truth
-
-    _, labels = read_ground_truth(seq)
+    xyz, labels = read_ground_truth(seq)
+    inputs = EvalInputs(seq, seq / "gt_cloud.pcd", xyz, labels, MethodOutput(seq, "labels", labels=labels))
     for record in store.records():
         run_dir = store.run_dir(RunKey.from_dict(record["key"]))
         run_dir.mkdir(parents=True, exist_ok=True)
         buffer = io.BytesIO()
         predicted = labels.astype(bool) if record["key"]["method"] == "beta" else np.zeros(len(labels), bool)
-        np.savez_compressed(buffer, packed=np.packbits(predicted), n=np.int64(len(labels)))
+        np.savez_compressed(buffer, **outcome_arrays(inputs, predicted))
         (run_dir / "predicted_dynamic.npz").write_bytes(buffer.getvalue())
+    shutil.rmtree(seq)  # the maps come from what the runs stored, not from the ground truth
     out = tmp_path / "site" / "LEADERBOARD.md"
     text = write_leaderboard(store, out, datasets=["sim/a", "sim/b"])
     for name in ("error_distance_sim_a", "error_distance_sim_b", "bev_sim_a", "bev_sim_b"):
@@ -87,6 +92,26 @@ def test_the_figures_are_written_and_linked(tmp_path):
         assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size > 5000
         assert f"plots/{name}.png" in text
     assert out.read_text() == text
+
+
+def test_the_stored_outcome_is_every_point_s_class_and_a_raster_of_them(tmp_path):
+    from dynbench.harness.evaluation import EvalInputs, MethodOutput, outcome_arrays
+
+    rng = np.random.default_rng(4)
+    xyz = (rng.random((5000, 3)) * [60, 20, 3]).astype(np.float32)
+    labels = (rng.random(5000) < 0.2).astype(np.uint8)
+    predicted = rng.random(5000) < 0.3
+    inputs = EvalInputs(tmp_path, tmp_path, xyz, labels, MethodOutput(tmp_path, "labels", labels=labels))
+    arrays = outcome_arrays(inputs, predicted)
+    n = int(arrays["n"])
+    assert (np.unpackbits(arrays["packed"], count=n).astype(bool) == predicted).all()
+    assert (np.unpackbits(arrays["truth_packed"], count=n) == labels).all()
+    x0, y0, x1, y1 = arrays["raster_box"]
+    inside = (xyz[:, 0] >= x0) & (xyz[:, 0] < x1) & (xyz[:, 1] >= y0) & (xyz[:, 1] < y1)
+    dynamic = labels == 1
+    for index, mask in enumerate((~dynamic & ~predicted, ~dynamic & predicted, dynamic & ~predicted, dynamic & predicted)):
+        assert arrays["raster"][index].sum() == np.count_nonzero(mask & inside)
+    assert max(arrays["raster"].shape[1:]) == 400 and 0.95 < inside.mean() < 0.99
 
 
 def _cli(args: list[str]):
