@@ -142,8 +142,7 @@ class CellIndex:
         keys = _cell_keys(xyz, low, self.cell_m)
         self._occupied_keys = None
         if per_point:
-            self.order = np.argsort(keys)
-            self.sorted_keys = keys[self.order]
+            self.order, self.sorted_keys = _sorted_with_rows(keys, np.floor((high - low) * (1.0 / self.cell_m)))
         else:
             self._occupied_keys = _distinct(np.sort(keys))
         self._dense = None
@@ -229,6 +228,40 @@ class CellIndex:
         position = np.minimum(np.searchsorted(occupied, sorted_keys), len(occupied) - 1)
         shares[rows[order]] = occupied[position] == sorted_keys
         return shares
+
+
+def _sorted_with_rows(keys: np.ndarray, top: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(order, keys[order])`` for packed cell keys whose axis indices reach ``top`` at most.
+
+    When the indices and the row numbers fit in 63 bits together, one sort of (compact key, row)
+    pairs replaces the argsort, several times faster; ties are then in row order, which no user
+    of the order depends on (a cube's points are tested together)."""
+    n = len(keys)
+    bits = [max(1, int(t).bit_length()) for t in top]
+    row_bits = max(1, int(n).bit_length())
+    if sum(bits) + row_bits > 63:
+        order = np.argsort(keys)
+        return order, keys[order]
+    mask = (1 << _AXIS_BITS) - 1
+    packed = np.zeros(n, dtype=np.int64)
+    part = np.empty(n, dtype=np.int64)
+    shifts = (bits[1] + bits[2], bits[2], 0)
+    for axis in range(3):
+        np.right_shift(keys, _AXIS_BITS * (2 - axis), out=part)
+        part &= mask
+        part <<= shifts[axis] + row_bits
+        packed |= part
+    packed |= np.arange(n, dtype=np.int64)
+    packed.sort()
+    order = packed & ((1 << row_bits) - 1)
+    packed >>= row_bits
+    sorted_keys = np.zeros(n, dtype=np.int64)  # back to the 21-bit layout the searches use
+    for axis in range(3):
+        np.right_shift(packed, shifts[axis], out=part)
+        part &= (1 << bits[axis]) - 1
+        part <<= _AXIS_BITS * (2 - axis)
+        sorted_keys |= part
+    return order, sorted_keys
 
 
 def _distinct(sorted_keys: np.ndarray) -> np.ndarray:
