@@ -58,7 +58,6 @@ class EvalInputs:
     output: MethodOutput
     _predicted: dict[float, np.ndarray] = field(default_factory=dict, repr=False)
     _frames: Any = field(default=None, repr=False)
-    _output_tree: Any = field(default=None, repr=False)
     #: The cached ground truth these arrays are, when loaded through datasets.array_cache: what is
     #: built over it (the transfer's cell index) is shared by every evaluation on it in this process.
     _truth: Any = field(default=None, repr=False)
@@ -102,19 +101,6 @@ class EvalInputs:
         key = float(transfer_distance_m)
         return self.derive(("transfer_cells", key), lambda: transfer_cell_index(self.gt_xyz, key))
 
-    def output_tree(self):
-        """A k-d tree (pykdtree, float64) over a cleaned map's points, built when first asked for
-        and kept until :meth:`release`: the transfer and the metrics that search the output share it."""
-        if self._output_tree is None:
-            from dynbench.harness.transfer import output_kdtree
-
-            self._output_tree = output_kdtree(self.output.points)
-        return self._output_tree
-
-    def release(self) -> None:
-        """Drop what was built over this output (the k-d tree); the ground truth's stays cached."""
-        self._output_tree = None
-
     def output_points(self) -> np.ndarray:
         """The points the method kept, as a cloud: a cleaned map's own points, or for a labels
         output the ground-truth points it labelled static."""
@@ -148,8 +134,7 @@ class EvalInputs:
             from dynbench.harness.transfer import removed_by_cleaned_map
 
             cells = self.gt_cells(key)
-            self._predicted[key] = removed_by_cleaned_map(self.gt_xyz, self.output.points, key, gt_cells=cells,
-                                                          output_tree=self.output_tree)
+            self._predicted[key] = removed_by_cleaned_map(self.gt_xyz, self.output.points, key, gt_cells=cells)
         return self._predicted[key]
 
 
@@ -312,5 +297,4 @@ def evaluate_inputs(inputs: EvalInputs, metrics: Iterable[str] | None = None) ->
                 raise InputError(f"metric {spec.name!r} does not apply: {why}", inputs.output.path) from None
             values = {"not_applicable": str(why)}
         results[spec.name] = {"config_id": spec.config_id, **values}
-    inputs.release()
     return results

@@ -10,61 +10,42 @@ output point. With ``d2`` the float32 squared distance FLANN returns, it marks t
 So the rule is **kept iff sqrtf(d2) <= 0.05f**: the threshold itself is *inclusive* (kept), the
 comparison is on the rooted distance, all in float32.
 
-We reproduce that bit for bit without a float32 k-d tree, in three steps, fastest first:
+We reproduce that bit for bit without a k-d tree, in three steps, fastest first:
 
 1. a cell test: two points in the same cube of side ``(t - 2 BORDER_M) / sqrt(3)`` are surely
    within ``t``, so every ground-truth point that shares a cell with an output point is kept. This
    settles almost all points of a real cleaned map (methods keep raw-map points or voxel centres)
-   with a sort and a search, far faster than a tree query;
-2. a float64 k-d tree query (pykdtree), with ``distance_upper_bound``, for the remaining points;
-3. only points within ``BORDER_M`` of the threshold can come out differently in float32; those
-   few are re-decided with the float32 formula over every output point nearby.
+   with a sort and a search;
+2. the output points that may lie within reach of a point still undecided are picked out on a
+   coarse grid (:func:`near_candidates`);
+3. every (undecided point, candidate in reach) pair is decided with the published float32
+   formula (:func:`_kept_by_pairs`): no tree rounding, and no band of doubt around the threshold.
 """
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Callable
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 if TYPE_CHECKING:
     from pykdtree.kdtree import KDTree
 
-#: Half-width of the band around the threshold where float32 rounding could flip a decision.
-#: float32 distances near 0.05 m are off by ~1e-8 m at most (the coordinate differences of points
-#: that close are exact by Sterbenz's lemma), so 1e-6 m leaves two orders of magnitude to spare.
+#: The margin kept against float32 rounding: float32 distances near 0.05 m are off by ~1e-8 m at
+#: most (the coordinate differences of points that close are exact by Sterbenz's lemma), so the
+#: cell test's cubes shrink by 1e-6 m and the candidate search reaches 1e-6 m farther.
 BORDER_M = 1e-6
 
 #: The contract's distance: half the 0.1 m voxel of the seed benchmark, the published tool's ``min_dis``.
 TRANSFER_DISTANCE_M = 0.05
 
 
-def float32_distance(gt_point: np.ndarray, candidates: np.ndarray) -> np.ndarray:
-    """The distance PCL computes: float32 differences, squares summed x, y, z in order, sqrtf."""
-    diff = candidates.astype(np.float32) - gt_point.astype(np.float32)
-    d2 = diff[:, 0] * diff[:, 0] + diff[:, 1] * diff[:, 1] + diff[:, 2] * diff[:, 2]
-    return np.sqrt(d2, dtype=np.float32)
-
-
 def output_kdtree(output_xyz: np.ndarray) -> KDTree:
-    """The k-d tree the transfer queries: pykdtree over the float64 points, leaves of 64 (they
-    build faster than small ones, and the tree answers only the few undecided points)."""
+    """A k-d tree over ``output_xyz``: pykdtree over the float64 points, leaves of 64 (faster to
+    build than small ones; the metrics that search an output build it over candidates only)."""
     from pykdtree.kdtree import KDTree
 
     return KDTree(np.ascontiguousarray(output_xyz, dtype=np.float64), leafsize=64)
-
-
-def _indices_within(tree: KDTree, size: int, query: np.ndarray, radius: float) -> np.ndarray:
-    """Indices of every point of ``tree`` (over ``size`` points) within ``radius`` of ``query``:
-    nearest-first queries of growing k until one reaches past the radius."""
-    k = 16
-    while True:
-        k = min(k, size)
-        distances, indices = tree.query(query[None, :], k=k, distance_upper_bound=radius)
-        distances, indices = np.atleast_1d(distances[0]), np.atleast_1d(indices[0])
-        if k == size or not np.isfinite(distances[-1]):
-            return indices[np.isfinite(distances)]
-        k *= 4
 
 
 #: Cell keys pack three axis indices of this many bits into one int64.
@@ -264,6 +245,66 @@ def _sorted_with_rows(keys: np.ndarray, top: np.ndarray) -> tuple[np.ndarray, np
     return order, sorted_keys
 
 
+#: The candidate grid's cells stay below this many (a bool each: 128 MiB at most).
+_CANDIDATE_CELLS = 1 << 27
+#: Points per piece when every output point is looked up in the candidate grid.
+_CANDIDATE_CHUNK = 1 << 21
+
+
+def near_candidates(points: np.ndarray, queries: np.ndarray, radius: float) -> np.ndarray:
+    """Indices of the ``points`` that may lie within ``radius`` of some query: a superset of
+    every such point, usually a small one (a k-d tree over them answers the queries exactly).
+
+    On a grid of cells four times the radius or larger, a point within the radius of a query lies
+    in the query's cell or in the neighbour across a face the query is within the radius of
+    (``radius`` plus 1e-6 m, so no float rounding of the cell bounds can lose one). The
+    queries mark those cells; the points in marked cells are the candidates."""
+    if len(queries) == 0 or len(points) == 0:
+        return np.zeros(0, dtype=np.int64)
+    reach = float(radius) + 1e-6
+    low_p, high_p = _column_bounds(points)
+    low_q, high_q = _column_bounds(queries)
+    low, high = np.minimum(low_p, low_q), np.maximum(high_p, high_q)
+    cell = max(4.0 * reach, 1e-3)
+    while True:
+        dims = np.floor((high - low) / cell).astype(np.int64) + 2  # + a cell of slack at the top
+        if int(np.prod(dims)) <= _CANDIDATE_CELLS:
+            break
+        cell *= 1.05 * (int(np.prod(dims)) / _CANDIDATE_CELLS) ** (1 / 3)
+    marked = np.zeros(int(np.prod(dims)), dtype=bool)
+    base, near_low, near_high = [], [], []
+    for axis in range(3):
+        x = queries[:, axis].astype(np.float64)
+        b = np.floor((x - low[axis]) / cell)
+        base.append(b.astype(np.int64))
+        near_low.append(x - (low[axis] + b * cell) <= reach)
+        near_high.append((low[axis] + (b + 1) * cell) - x <= reach)
+    for dx in (-1, 0, 1):
+        for dy in (-1, 0, 1):
+            for dz in (-1, 0, 1):
+                use = np.ones(len(queries), dtype=bool)
+                flat = np.zeros(len(queries), dtype=np.int64)
+                for axis, d in enumerate((dx, dy, dz)):
+                    if d == -1:
+                        use &= near_low[axis]
+                    elif d == 1:
+                        use &= near_high[axis]
+                    index = base[axis] + d
+                    use &= (index >= 0) & (index < dims[axis])
+                    flat = flat * dims[axis] + np.clip(index, 0, dims[axis] - 1)
+                marked[flat[use]] = True
+    found = []
+    for lo in range(0, len(points), _CANDIDATE_CHUNK):
+        piece = points[lo: lo + _CANDIDATE_CHUNK]
+        flat = np.zeros(len(piece), dtype=np.int64)
+        for axis in range(3):
+            index = np.floor((piece[:, axis].astype(np.float64) - low[axis]) / cell).astype(np.int64)
+            flat *= dims[axis]
+            flat += np.clip(index, 0, dims[axis] - 1)
+        found.append(np.flatnonzero(marked[flat]) + lo)
+    return np.concatenate(found)
+
+
 def _distinct(sorted_keys: np.ndarray) -> np.ndarray:
     first = np.ones(len(sorted_keys), dtype=bool)
     np.not_equal(sorted_keys[1:], sorted_keys[:-1], out=first[1:])
@@ -289,7 +330,6 @@ def removed_by_cleaned_map(
     *,
     gt_cells: CellIndex | None = None,
     output_cells: CellIndex | None = None,
-    output_tree: Callable[[], KDTree] | None = None,
 ) -> np.ndarray:
     """For each ground-truth point, True where the cleaned map no longer has it (predicted dynamic).
 
@@ -302,9 +342,6 @@ def removed_by_cleaned_map(
     cell index of a cloud that is tested again and again, built once; without either, one is
     built for the ground truth. The result is the same whichever is given.
 
-    ``output_tree``, when given, returns the k-d tree over ``output_xyz`` (as float64) that
-    :func:`output_kdtree` builds; it is called only when some point is left to the tree, so a
-    caller that needs the tree afterwards (another metric) builds it once.
     """
     num_gt = len(gt_xyz)
     if len(output_xyz) == 0:
@@ -324,14 +361,82 @@ def removed_by_cleaned_map(
     pending = np.flatnonzero(~shares)
     if len(pending) == 0:
         return removed
-    tree = output_kdtree(output_xyz) if output_tree is None else output_tree()
     reach = threshold64 + 2 * BORDER_M
-    queries = np.take(gt_xyz, pending, axis=0).astype(np.float64)
-    nearest, _ = tree.query(queries, k=1, distance_upper_bound=reach)
-    del queries
-    removed[pending] = nearest > threshold64
-    border = pending[np.abs(nearest - threshold64) <= BORDER_M]
-    for row in border:
-        candidates = output_xyz[_indices_within(tree, len(output_xyz), np.asarray(gt_xyz[row], dtype=np.float64), reach)]
-        removed[row] = not bool(np.any(float32_distance(gt_xyz[row], candidates) <= threshold))
+    queries = np.take(gt_xyz, pending, axis=0)
+    candidates = near_candidates(output_xyz, queries, reach)
+    removed[pending] = ~_kept_by_pairs(queries, np.take(output_xyz, candidates, axis=0), threshold, reach)
     return removed
+
+
+#: Undecided points handled at once: bounds the (point, candidate) pairs held in memory.
+_PAIR_CHUNK = 1 << 18
+
+
+def _kept_by_pairs(queries: np.ndarray, candidates: np.ndarray, threshold: np.float32, reach: float) -> np.ndarray:
+    """For each query, whether some candidate is within ``threshold`` by the published float32
+    formula, testing every candidate within ``reach`` of it: the candidates are grouped in cells
+    of twice the reach, and a query meets those of its cell and of the neighbours across the
+    faces it is within the reach of. No k-d tree, and no band of doubt: each pair is decided in
+    float32 as the published tool decides it."""
+    kept = np.zeros(len(queries), dtype=bool)
+    if len(queries) == 0 or len(candidates) == 0:
+        return kept
+    margin = reach + 1e-6
+    low = np.minimum(_column_bounds(queries)[0], _column_bounds(candidates)[0])
+    high = np.maximum(_column_bounds(queries)[1], _column_bounds(candidates)[1])
+    cell = 2.0 * margin
+    while True:
+        dims = np.floor((high - low) / cell).astype(np.int64) + 2
+        if float(np.prod(dims.astype(np.float64))) < 2.0**62:
+            break
+        cell *= 2.0
+    index = [np.floor((candidates[:, a].astype(np.float64) - low[a]) / cell).astype(np.int64) for a in range(3)]
+    keys = (index[0] * dims[1] + index[1]) * dims[2] + index[2]
+    order = np.argsort(keys, kind="stable")
+    sorted_keys = keys[order]
+    del index, keys
+    # Queries in cell order: a neighbour's cell number is the query's plus a constant, so every
+    # search below gets sorted needles (several times faster than scattered ones).
+    query_keys = np.zeros(len(queries), dtype=np.int64)
+    for axis in range(3):
+        query_keys = query_keys * dims[axis] + np.floor((queries[:, axis].astype(np.float64) - low[axis]) / cell).astype(np.int64)
+    query_order = np.argsort(query_keys, kind="stable")
+    del query_keys
+    for lo in range(0, len(queries), _PAIR_CHUNK):
+        rows_here = query_order[lo: lo + _PAIR_CHUNK]
+        chunk = np.take(queries, rows_here, axis=0)
+        base, near_low, near_high = [], [], []
+        for axis in range(3):
+            x = chunk[:, axis].astype(np.float64)
+            b = np.floor((x - low[axis]) / cell)
+            base.append(b.astype(np.int64))
+            near_low.append(x - (low[axis] + b * cell) <= margin)
+            near_high.append((low[axis] + (b + 1) * cell) - x <= margin)
+        chunk_kept = np.zeros(len(chunk), dtype=bool)
+        for offset in [(dx, dy, dz) for dx in (-1, 0, 1) for dy in (-1, 0, 1) for dz in (-1, 0, 1)]:
+            use = ~chunk_kept
+            flat = np.zeros(len(chunk), dtype=np.int64)
+            for axis, d in enumerate(offset):
+                if d == -1:
+                    use &= near_low[axis]
+                elif d == 1:
+                    use &= near_high[axis]
+                flat = flat * dims[axis] + (base[axis] + d)
+            rows = np.flatnonzero(use)
+            if len(rows) == 0:
+                continue
+            wanted = flat[rows]
+            first = np.searchsorted(sorted_keys, wanted, "left")
+            count = np.searchsorted(sorted_keys, wanted, "right") - first
+            total = int(count.sum())
+            if total == 0:
+                continue
+            owner = np.repeat(rows, count)
+            position = np.repeat(first - (np.cumsum(count) - count), count) + np.arange(total)
+            other = np.take(candidates, order[position], axis=0)
+            mine = np.take(chunk, owner, axis=0)
+            diff = other.astype(np.float32) - mine.astype(np.float32)
+            d2 = diff[:, 0] * diff[:, 0] + diff[:, 1] * diff[:, 1] + diff[:, 2] * diff[:, 2]
+            chunk_kept[owner[np.sqrt(d2, dtype=np.float32) <= threshold]] = True
+        kept[rows_here] = chunk_kept
+    return kept

@@ -162,3 +162,18 @@ def test_the_dense_cube_bitmap_answers_as_the_sorted_keys(cell_m, monkeypatch):
     got, expected = dense.shared_by(others), keyed.shared_by(others)
     np.testing.assert_array_equal(got, expected)
     assert expected[-52:-2].all() and 0 < expected[:5000].sum() < 5000  # the cloud's own points share
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_the_pair_search_in_small_pieces_matches_brute_force(seed, monkeypatch):
+    """Undecided points processed a few at a time, on clouds dense enough that the candidate
+    cells hold many points and many queries sit within reach of a cell face."""
+    import dynbench.harness.transfer as transfer
+
+    monkeypatch.setattr(transfer, "_PAIR_CHUNK", 7)
+    rng = np.random.default_rng(seed)
+    gt = (rng.random((900, 3)) * 0.6).astype(np.float32)
+    out = (gt[rng.random(900) < 0.5] + (unit_vectors(rng, 1)[0] * 0.05).astype(np.float32))
+    out = np.concatenate([out, (rng.random((300, 3)) * 0.6).astype(np.float32)])
+    assert (removed_by_cleaned_map(gt, out, 0.05) == brute_force_removed(gt, out, 0.05)).all()
+    assert (removed_by_cleaned_map(gt, out, 0.11) == brute_force_removed(gt, out, 0.11)).all()

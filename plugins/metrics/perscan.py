@@ -59,14 +59,29 @@ def evaluate_per_scan_iou(inputs: EvalInputs, min_range_m: float, max_range_m: f
     }
 
 
-def output_resolution(output_xyz: np.ndarray, tree, sample: int) -> float:
+#: The resolution is looked for among output points this close to the sampled ones.
+RESOLUTION_SEARCH_M = 2.0
+
+
+def _near_tree(output_xyz: np.ndarray, queries: np.ndarray, radius: float):
+    """A k-d tree over the output points that may lie within ``radius`` of a query, and those
+    points (a tree over the whole map would cost seconds on a 17 M-point one)."""
+    from dynbench.harness.transfer import near_candidates, output_kdtree
+
+    points = np.take(output_xyz, near_candidates(output_xyz, queries, radius), axis=0)
+    return (output_kdtree(points) if len(points) else None), points
+
+
+def output_resolution(output_xyz: np.ndarray, sample: int) -> float:
     """The median distance from an output point to its nearest other output point, over an evenly
-    strided sample: a voxel-centre output's voxel size, a raw-point output's point spacing."""
+    strided sample: a voxel-centre output's voxel size (farther than 2 m counts as 2 m)."""
     if len(output_xyz) < 2:
         return 0.0
     rows = np.unique(np.linspace(0, len(output_xyz) - 1, min(sample, len(output_xyz))).round().astype(np.int64))
-    distances, _ = tree.query(np.ascontiguousarray(output_xyz[rows], dtype=np.float64), k=2)
-    return float(np.median(distances[:, 1]))
+    queries = np.take(output_xyz, rows, axis=0)
+    tree, _ = _near_tree(output_xyz, queries, RESOLUTION_SEARCH_M)
+    distances, _ = tree.query(queries.astype(np.float64), k=2, distance_upper_bound=RESOLUTION_SEARCH_M)
+    return float(np.median(np.minimum(distances.reshape(len(rows), 2)[:, 1], RESOLUTION_SEARCH_M)))
 
 
 def share_of_ground_truth_points(inputs: EvalInputs, output_xyz: np.ndarray, sample: int) -> float:
@@ -101,24 +116,21 @@ def evaluate_resolution_loss(inputs: EvalInputs, transfer_distance_m: float, res
     output = inputs.output.points
     static = ~inputs.gt_dynamic
     lost = np.flatnonzero(static & inputs.predicted_dynamic(transfer_distance_m))
-    tree = inputs.output_tree() if len(output) else None
     raw_share = share_of_ground_truth_points(inputs, output, resolution_sample)
     if resolution_m is None:
         # A method that keeps raw points has no voxelization of its own to lose points to.
         raw = raw_share >= 0.5
-        resolution_m = 0.0 if raw or tree is None else output_resolution(output, tree, resolution_sample)
+        resolution_m = 0.0 if raw or len(output) == 0 else output_resolution(output, resolution_sample)
     resolution_lost = 0
-    if len(lost) and tree is not None and resolution_m > transfer_distance_m:
+    if len(lost) and len(output) and resolution_m > transfer_distance_m:
         queries = np.take(inputs.gt_xyz, lost, axis=0)
-        distances, nearest = tree.query(np.ascontiguousarray(queries, dtype=np.float64), k=1,
-                                        distance_upper_bound=resolution_m + 1e-6)
-        found = np.isfinite(distances)
-        # Decided on the documented formula, not the tree's rounding (a point on the radius counts).
-        exact = _distances(queries[found], np.take(output, nearest[found], axis=0))
-        resolution_lost = int(np.count_nonzero(exact <= resolution_m))
-    # The last user of the output's tree among the built-ins: half a GiB on a KITTI-sized map, given
-    # back before the voxel protocols need their memory (a later user would build it again).
-    inputs.release()
+        tree, near = _near_tree(output, queries, resolution_m)
+        if tree is not None:
+            distances, nearest = tree.query(queries.astype(np.float64), k=1, distance_upper_bound=resolution_m + 1e-6)
+            found = np.isfinite(distances)
+            # Decided on the documented formula, not the tree's rounding (a point on the radius counts).
+            exact = _distances(queries[found], np.take(near, nearest[found], axis=0))
+            resolution_lost = int(np.count_nonzero(exact <= resolution_m))
     static_total = int(np.count_nonzero(static))
     kept_static = static_total - len(lost)
     return {

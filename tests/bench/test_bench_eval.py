@@ -38,19 +38,20 @@ def peak_gib():
 
 steps = []
 start = time.perf_counter()
+t, c = time.perf_counter(), time.process_time()
 inputs = EvalInputs.load(sys.argv[1], sys.argv[2])
-steps.append(("read", time.perf_counter() - start, peak_gib()))
-t = time.perf_counter()
+steps.append(("read", time.perf_counter() - t, time.process_time() - c, peak_gib()))
+t, c = time.perf_counter(), time.process_time()
 inputs.predicted_dynamic(TRANSFER_DISTANCE_M)
-steps.append(("transfer", time.perf_counter() - t, peak_gib()))
+steps.append(("transfer", time.perf_counter() - t, time.process_time() - c, peak_gib()))
 results = {}
 for spec in get_registry().metrics:
-    t = time.perf_counter()
+    t, c = time.perf_counter(), time.process_time()
     try:
         results[spec.name] = dict(spec.evaluate(inputs))
     except Exception as why:  # noqa: BLE001 - NotApplicable: reported, not timed as a metric
         results[spec.name] = {"not_applicable": str(why)}
-    steps.append((spec.name, time.perf_counter() - t, peak_gib()))
+    steps.append((spec.name, time.perf_counter() - t, time.process_time() - c, peak_gib()))
 print(json.dumps({"steps": steps, "total_s": time.perf_counter() - start, "peak_rss_gib": peak_gib(),
                   "results": results}))
 """
@@ -102,8 +103,9 @@ def test_eval_kitti_sized(benchmark, kitti_sized_case):
     run = runs[-1]
     print(f"\neval of {GT_POINTS} gt points vs {num_cleaned} cleaned-map points, every metric: "
           f"total {run['total_s']:.1f} s, peak memory {run['peak_rss_gib']:.2f} GiB")
-    for name, seconds, peak in run["steps"]:
-        print(f"  {name:<16} {seconds:6.2f} s   peak so far {peak:.2f} GiB")
+    # CPU seconds too: on a machine shared with other work the wall time says less.
+    for name, seconds, cpu, peak in run["steps"]:
+        print(f"  {name:<16} {seconds:6.2f} s wall  {cpu:6.2f} s CPU   peak so far {peak:.2f} GiB")
     scores = run["results"]["pointwise"]
     # A removed point still counts as kept when another kept point happens to be within 0.05 m
     # (about 1 % at this density), so the counts are a little under the design.
