@@ -50,12 +50,21 @@ def percent_scores(static_preserved: int, static_total: int, dynamic_preserved: 
 
 
 # -- PCL VoxelGrid voxel indices and ERASOR's label-preserving centroids ---------------------------
+def _pcl_axis(column: np.ndarray, voxel_m: float, product: np.ndarray, out: np.ndarray) -> np.ndarray:
+    """PCL's VoxelGrid index along one axis: ``floor(p * (1 / leaf))``, all in float32 (the leaf
+    and its inverse are float32 there); ``product`` is float32 scratch, ``out`` int64."""
+    np.multiply(column, np.float32(1.0) / np.float32(voxel_m), out=product, dtype=np.float32)
+    np.floor(product, out=product)
+    out[...] = product
+    return out
+
+
 def pcl_voxel_indices(xyz: np.ndarray, voxel_m: float) -> np.ndarray:
-    """(N, 3) int64: ``floor(p * (1 / leaf))`` per axis, all in float32, as PCL's VoxelGrid."""
-    inverse = np.float32(1.0) / np.float32(voxel_m)
+    """(N, 3) int64 PCL voxel indices, the grid of ``voxel_prpr``."""
     out = np.empty((len(xyz), 3), dtype=np.int64)
+    product, index = np.empty(len(xyz), np.float32), np.empty(len(xyz), np.int64)
     for axis in range(3):
-        out[:, axis] = np.floor(np.asarray(xyz[:, axis], dtype=np.float32) * inverse)
+        out[:, axis] = _pcl_axis(xyz[:, axis], voxel_m, product, index)
     return out
 
 
@@ -166,9 +175,7 @@ def pcl_voxel_grid(xyz: np.ndarray, labels: np.ndarray, voxel_m: float) -> Voxel
     product = np.empty(n, dtype=np.float32)
     shifts = (bits[1] + bits[2], bits[2], 0)
     for axis in range(3):
-        np.multiply(xyz[:, axis], inverse, out=product)
-        np.floor(product, out=product)
-        index[...] = product
+        _pcl_axis(xyz[:, axis], voxel_m, product, index)
         index -= low[axis]
         index <<= shifts[axis] + (row_bits if composite else 0)
         keys |= index
@@ -367,12 +374,21 @@ def evaluate_voxel_prpr(inputs: EvalInputs, voxel_m: float, match_distance_m: fl
 
 
 # -- FreeDOM's strict voxel sets ---------------------------------------------------------------------
+def _freedom_axis(column: np.ndarray, voxel_m: float, product: np.ndarray, out: np.ndarray) -> np.ndarray:
+    """FreeDOM's voxel index along one axis: ``floor(double(p) * (1.0 / voxel))``; ``product`` is
+    float64 scratch, ``out`` int64."""
+    np.multiply(column, 1.0 / float(voxel_m), out=product, dtype=np.float64)
+    np.floor(product, out=product)
+    out[...] = product
+    return out
+
+
 def freedom_voxel_indices(xyz: np.ndarray, voxel_m: float) -> np.ndarray:
-    """(N, 3) int64: ``floor(double(p) * (1.0 / voxel))`` per axis, as FreeDOM's evaluator."""
-    inverse = 1.0 / float(voxel_m)
+    """(N, 3) int64 FreeDOM voxel indices, the grid of ``strict_voxel``."""
     out = np.empty((len(xyz), 3), dtype=np.int64)
+    product, index = np.empty(len(xyz), np.float64), np.empty(len(xyz), np.int64)
     for axis in range(3):
-        out[:, axis] = np.floor(np.asarray(xyz[:, axis], dtype=np.float64) * inverse)
+        out[:, axis] = _freedom_axis(xyz[:, axis], voxel_m, product, index)
     return out
 
 
@@ -391,15 +407,12 @@ class VoxelSets:
     def flat(self, xyz: np.ndarray, voxel_m: float) -> np.ndarray:
         """The cell numbers of the points of ``xyz`` inside the ground truth's box (FreeDOM's
         voxel index, one axis at a time, in place: no (N, 3) temporaries)."""
-        inverse = 1.0 / float(voxel_m)
         flat = np.zeros(len(xyz), dtype=np.int64)
         inside = np.ones(len(xyz), dtype=bool)
         column = np.empty(len(xyz), dtype=np.float64)
         index = np.empty(len(xyz), dtype=np.int64)
         for axis in range(3):
-            np.multiply(xyz[:, axis], inverse, out=column, dtype=np.float64)
-            np.floor(column, out=column)
-            index[...] = column
+            _freedom_axis(xyz[:, axis], voxel_m, column, index)
             index -= self.low[axis]
             inside &= (index >= 0) & (index < self.dims[axis])
             if self.dense:
