@@ -17,7 +17,7 @@ percent. docs/metrics.md states each rule, with the source it follows and which 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
