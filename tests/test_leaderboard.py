@@ -67,19 +67,24 @@ def test_rerunning_a_pair_shows_the_newest_record(tmp_path):
     assert "| alpha* | 11.00 | 22.00 | 15.56 |" in render_markdown(store, datasets=["sim/a"])
 
 
-def test_the_figures_are_written_and_linked(tmp_path):
+def test_the_figures_are_written_and_linked_from_the_store_alone(tmp_path):
+    import shutil
+
+    from dynbench.datasets.io import read_ground_truth
+    from dynbench.harness.evaluation import EvalInputs, MethodOutput, outcome_arrays
+
     seq = write_tiny_sequence(tmp_path / "tiny", seed=3)
     store = fixture_store(tmp_path / "store", seq)
-    from dynbench.datasets.io import read_ground_truth
-
-    _, labels = read_ground_truth(seq)
+    xyz, labels = read_ground_truth(seq)
+    inputs = EvalInputs(seq, seq / "gt_cloud.pcd", xyz, labels, MethodOutput(seq, "labels", labels=labels))
     for record in store.records():
         run_dir = store.run_dir(RunKey.from_dict(record["key"]))
         run_dir.mkdir(parents=True, exist_ok=True)
         buffer = io.BytesIO()
         predicted = labels.astype(bool) if record["key"]["method"] == "beta" else np.zeros(len(labels), bool)
-        np.savez_compressed(buffer, packed=np.packbits(predicted), n=np.int64(len(labels)))
+        np.savez_compressed(buffer, **outcome_arrays(inputs, predicted))
         (run_dir / "predicted_dynamic.npz").write_bytes(buffer.getvalue())
+    shutil.rmtree(seq)  # the maps come from what the runs stored, not from the ground truth
     out = tmp_path / "site" / "LEADERBOARD.md"
     text = write_leaderboard(store, out, datasets=["sim/a", "sim/b"])
     for name in ("error_distance_sim_a", "error_distance_sim_b", "bev_sim_a", "bev_sim_b"):
@@ -87,6 +92,26 @@ def test_the_figures_are_written_and_linked(tmp_path):
         assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size > 5000
         assert f"plots/{name}.png" in text
     assert out.read_text() == text
+
+
+def test_the_stored_outcome_is_every_point_s_class_and_a_raster_of_them(tmp_path):
+    from dynbench.harness.evaluation import EvalInputs, MethodOutput, outcome_arrays
+
+    rng = np.random.default_rng(4)
+    xyz = (rng.random((5000, 3)) * [60, 20, 3]).astype(np.float32)
+    labels = (rng.random(5000) < 0.2).astype(np.uint8)
+    predicted = rng.random(5000) < 0.3
+    inputs = EvalInputs(tmp_path, tmp_path, xyz, labels, MethodOutput(tmp_path, "labels", labels=labels))
+    arrays = outcome_arrays(inputs, predicted)
+    n = int(arrays["n"])
+    assert (np.unpackbits(arrays["packed"], count=n).astype(bool) == predicted).all()
+    assert (np.unpackbits(arrays["truth_packed"], count=n) == labels).all()
+    x0, y0, x1, y1 = arrays["raster_box"]
+    inside = (xyz[:, 0] >= x0) & (xyz[:, 0] < x1) & (xyz[:, 1] >= y0) & (xyz[:, 1] < y1)
+    dynamic = labels == 1
+    for index, mask in enumerate((~dynamic & ~predicted, ~dynamic & predicted, dynamic & ~predicted, dynamic & predicted)):
+        assert arrays["raster"][index].sum() == np.count_nonzero(mask & inside)
+    assert max(arrays["raster"].shape[1:]) == 400 and 0.95 < inside.mean() < 0.99
 
 
 def _cli(args: list[str]):
@@ -107,6 +132,49 @@ def test_the_cli_renders_a_store_and_prints_table_one(tmp_path):
     assert lines[0] == "| Methods | sim/b SA ↑ | sim/b DA ↑ | sim/b AA ↑ | sim/a SA ↑ | sim/a DA ↑ | sim/a AA ↑ |"
     assert "| alpha* | **97.00** | **60.00** | **76.29** | **99.50** | 40.25 | 63.29 |" in lines
     assert (tmp_path / "store" / "runs.parquet").is_file() and out.is_file()
+
+
+def _with_protocols(store: ResultsStore) -> ResultsStore:
+    """The fixture's records, each finished run also scored in the voxel protocols."""
+    for record in store.records():
+        if record["status"] != "ok":
+            continue
+        sa = record["metrics"]["pointwise"]["SA"]
+        record["metrics"]["pointwise"].update(HA=50.0, F1=25.0)
+        record["metrics"]["voxel_prpr"] = {"PR": sa - 1, "RR": 70.0, "F1": 80.0}
+        record["metrics"]["strict_voxel"] = {"PR": sa - 2, "RR": 71.0, "F1": 81.0}
+        record["metrics"]["resolution_loss"] = {"SA_without_resolution_loss": sa + 0.25}
+        store.write_record(record)  # replaces the key's record
+    return store
+
+
+def test_the_protocol_table_lists_the_reference_methods_in_every_protocol(tmp_path):
+    plain = render_markdown(fixture_store(tmp_path / "plain"), datasets=["sim/a", "sim/b"])
+    assert "Protocol comparison" not in plain  # records without the voxel protocols: the page as before
+    page = render_markdown(_with_protocols(fixture_store(tmp_path / "store")), datasets=["sim/a", "sim/b"])
+    assert page.index("## Table II") < page.index("## Protocol comparison") < page.index("## Figures")
+    assert page.split("## Protocol comparison")[0] == plain.split("## Figures")[0]  # the tables above unchanged
+    assert "| alpha* | sim/a | 99.50 | 40.25 | 63.29 | 50.00 | 25.00 | 98.50 | 70.00 | 80.00 | 97.50 | 71.00 | 81.00 | 99.75 |" in page
+    protocol = page.split("## Protocol comparison")[1].split("## Figures")[0]
+    assert "| beta | sim/a |" in protocol and "| beta | sim/b |" not in protocol  # the failed run has no row
+    assert "| base |" not in protocol  # sanity baselines are not compared
+
+
+def test_metric_chooses_what_table_one_shows(tmp_path):
+    _with_protocols(fixture_store(tmp_path / "store"))
+    out = tmp_path / "LB.md"
+    result = _cli(["leaderboard", str(tmp_path / "store"), "--out", str(out), "--no-plots",
+                   "--datasets", "sim/a", "--metric", "voxel_prpr", "--metric", "strict_voxel"])
+    assert result.exit_code == 0, result.output
+    lines = result.stdout.splitlines()
+    assert lines[0] == "| Methods | sim/a PR ↑ | sim/a RR ↑ | sim/a F1 ↑ |"
+    assert "| alpha* | **98.50** | **70.00** | **80.00** |" in lines and "| beta | 89.00 | **70.00** | **80.00** |" in lines
+    page = out.read_text()
+    assert "## Table I: SA / DA / AA per dataset" in page  # the point-wise Table I stays first
+    assert "## Table I, voxel_prpr: PR / RR / F1 per dataset" in page
+    assert "## Table I, strict_voxel: PR / RR / F1 per dataset" in page
+    unknown = _cli(["leaderboard", str(tmp_path / "store"), "--out", str(out), "--metric", "nonsense"])
+    assert unknown.exit_code == 1 and "unknown metric 'nonsense'" in unknown.output
 
 
 def test_a_folder_that_is_not_a_store_is_an_error(tmp_path):

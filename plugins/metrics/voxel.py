@@ -1,0 +1,485 @@
+"""Voxel-wise protocols: ERASOR's preservation / rejection rates and FreeDOM's strict voxel sets.
+
+Both give PR (static preserved, %), RR (dynamic rejected, %) and F1 = 2 PR RR / (PR + RR), in
+percent. docs/metrics.md states each rule, with the source it follows and which side is inclusive.
+
+- ``voxel_prpr``: as ERASOR's ``scripts/analysis.py`` scores a map. The ground truth and the estimate
+  are voxelized as ``erasor_utils::voxelize_preserving_labels`` does (PCL ``VoxelGrid`` centroids,
+  each labelled by its nearest source point); every ground-truth centroid is matched to its nearest
+  estimate centroid and counts as preserved when that is closer than ``voxel * sqrt(3) / 2`` and
+  both are of the same class. The estimate is the ground-truth points the method kept, by the
+  harness's scoring contract, with their labels: what ERASOR's label-carrying outputs are.
+- ``strict_voxel``: as FreeDOM's ``static_map_evaluate.cpp``: hashed voxel indices of the ground
+  truth and of the method's own output points; a ground-truth voxel is preserved when the output
+  occupies it.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from dynbench.harness.evaluation import EvalInputs
+
+#: Cell keys pack three axis indices of this many bits into one int64.
+_AXIS_BITS = 21
+#: Grids of at most this many cells are kept as dense bitmaps (128 MiB of bools), else sorted keys.
+_DENSE_CELLS = 1 << 27
+#: Points per piece where a pass over a whole cloud would otherwise need (N,) temporaries.
+_CHUNK = 1 << 21
+#: Boxes of at most this many cells get the voxel-number lookup (a bit per cell: 128 MiB at most).
+_RANK_CELLS = 1 << 30
+#: Distances within this of the match radius are decided again by the documented float64 formula,
+#: so the k-d tree's own rounding never decides a point on the radius.
+_RADIUS_BAND_M = 1e-9
+
+
+def percent_scores(static_preserved: int, static_total: int, dynamic_preserved: int,
+                   dynamic_total: int) -> dict[str, float | None]:
+    """PR, RR and F1 in percent; a ratio over an empty class is ``None``, and so is F1 then."""
+    pr = None if static_total == 0 else 100.0 * static_preserved / static_total
+    rr = None if dynamic_total == 0 else 100.0 - 100.0 * dynamic_preserved / dynamic_total
+    if pr is None or rr is None:
+        f1 = None
+    else:
+        f1 = 0.0 if pr + rr == 0 else 2.0 * pr * rr / (pr + rr)
+    return {"PR": pr, "RR": rr, "F1": f1}
+
+
+# -- PCL VoxelGrid voxel indices and ERASOR's label-preserving centroids ---------------------------
+def _pcl_axis(column: np.ndarray, voxel_m: float, product: np.ndarray, out: np.ndarray) -> np.ndarray:
+    """PCL's VoxelGrid index along one axis: ``floor(p * (1 / leaf))``, all in float32 (the leaf
+    and its inverse are float32 there); ``product`` is float32 scratch, ``out`` int64."""
+    np.multiply(column, np.float32(1.0) / np.float32(voxel_m), out=product, dtype=np.float32)
+    np.floor(product, out=product)
+    out[...] = product
+    return out
+
+
+def pcl_voxel_indices(xyz: np.ndarray, voxel_m: float) -> np.ndarray:
+    """(N, 3) int64 PCL voxel indices, the grid of ``voxel_prpr``."""
+    out = np.empty((len(xyz), 3), dtype=np.int64)
+    product, index = np.empty(len(xyz), np.float32), np.empty(len(xyz), np.int64)
+    for axis in range(3):
+        out[:, axis] = _pcl_axis(xyz[:, axis], voxel_m, product, index)
+    return out
+
+
+@dataclass(frozen=True)
+class VoxelGrid:
+    """The ground truth grouped by PCL voxel. ``order`` lists the points sorted by voxel key and,
+    within a voxel, by their ground-truth row (so any subset keeps its points' relative order);
+    voxel ``j`` is ``order[starts[j]: starts[j] + counts[j]]``, its key ``keys[j]`` (ascending)."""
+
+    order: np.ndarray
+    starts: np.ndarray
+    counts: np.ndarray
+    keys: np.ndarray
+    bits: tuple[int, int, int]
+    centroids: np.ndarray  # (V, 3) float32
+    labels: np.ndarray  # (V,) uint8
+    dims: tuple[int, int, int] = (0, 0, 0)
+    #: For a box of at most ``_RANK_CELLS`` cells: one bit per cell (occupied) packed in words, and
+    #: the occupied cells before each word, so a cell's voxel number is a lookup, not a search.
+    rank_words: np.ndarray | None = None
+    rank_before: np.ndarray | None = None
+
+    def find(self, columns: list[np.ndarray]) -> np.ndarray:
+        """The voxel number of each cell given by its axis indices (in range), -1 where unoccupied."""
+        if self.rank_words is not None:
+            cell = (columns[0] * self.dims[1] + columns[1]) * self.dims[2] + columns[2]
+            word = cell >> 6
+            below = (np.uint64(1) << (cell & 63).astype(np.uint64)) - np.uint64(1)
+            bits = self.rank_words[word]
+            occupied = (bits >> (cell & 63).astype(np.uint64)) & np.uint64(1)
+            rank = self.rank_before[word] + np.bitwise_count(bits & below).astype(np.int64)
+            return np.where(occupied.astype(bool), rank, -1)
+        wanted = self.pack(columns)
+        found = np.minimum(np.searchsorted(self.keys, wanted), len(self.keys) - 1)
+        return np.where(self.keys[found] == wanted, found, -1)
+
+    def axis_indices(self, keys: np.ndarray) -> list[np.ndarray]:
+        shifts = (self.bits[1] + self.bits[2], self.bits[2], 0)
+        return [(keys >> shifts[a]) & ((1 << self.bits[a]) - 1) for a in range(3)]
+
+    def pack(self, columns: list[np.ndarray]) -> np.ndarray:
+        return (columns[0] << (self.bits[1] + self.bits[2])) | (columns[1] << self.bits[2]) | columns[2]
+
+
+def _segment_starts(sorted_keys: np.ndarray) -> np.ndarray:
+    first = np.ones(len(sorted_keys), dtype=bool)
+    np.not_equal(sorted_keys[1:], sorted_keys[:-1], out=first[1:])
+    return np.flatnonzero(first)
+
+
+def _centroids_and_labels(xyz: np.ndarray, labels: np.ndarray, rows: np.ndarray,
+                          starts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Per run ``rows[starts[j]: starts[j + 1]]`` of ground-truth rows (a voxel): the float64
+    mean of its points rounded to float32 (PCL writes float32 centroids), and the label of the
+    point nearest to it (squared float64 distance of the float32 values; the first on a tie)."""
+    counts = np.diff(np.append(starts, len(rows)))
+    centroids = np.empty((len(starts), 3), dtype=np.float32)
+    points = np.take(xyz, rows, axis=0)  # one pass in voxel order; everything after reads it in sequence
+    point_labels = labels[rows]
+    voxel_labels = point_labels[starts]
+    single = counts == 1  # a lone point is its own centroid and label: most voxels of a sparse map
+    centroids[single] = np.take(points, starts[single], axis=0)
+    multi = np.flatnonzero(~single)
+    if len(multi) == 0:
+        return centroids, voxel_labels
+    multi_counts = counts[multi]
+    positions = np.repeat(starts[multi] - np.concatenate([[0], np.cumsum(multi_counts)[:-1]]), multi_counts)
+    positions += np.arange(len(positions))
+    sub_points = np.take(points, positions, axis=0)
+    sub_labels = point_labels[positions]
+    del points, point_labels
+    sub_starts = np.concatenate([[0], np.cumsum(multi_counts)[:-1]])
+    d2 = np.zeros(len(sub_points), dtype=np.float64)
+    for axis in range(3):
+        column = sub_points[:, axis].astype(np.float64)
+        mean = (np.add.reduceat(column, sub_starts) / multi_counts).astype(np.float32)
+        centroids[multi, axis] = mean
+        column -= np.repeat(mean.astype(np.float64), multi_counts)
+        d2 += column * column
+    nearest = np.minimum.reduceat(d2, sub_starts)
+    candidates = np.where(d2 == np.repeat(nearest, multi_counts), np.arange(len(d2)), len(d2))
+    voxel_labels[multi] = sub_labels[np.minimum.reduceat(candidates, sub_starts)]
+    return centroids, voxel_labels
+
+
+def _index_dtype(n: int):
+    return np.int32 if n < 2**31 else np.int64
+
+
+def pcl_voxel_grid(xyz: np.ndarray, labels: np.ndarray, voxel_m: float) -> VoxelGrid:
+    n = len(xyz)
+    inverse = np.float32(1.0) / np.float32(voxel_m)
+    # The index is monotonic in the coordinate: the box's corners come from the extreme points.
+    low, dims = [], []
+    for axis in range(3):
+        column = np.asarray(xyz[:, axis], dtype=np.float32)
+        lo = int(np.floor(column.min() * inverse)) if n else 0
+        hi = int(np.floor(column.max() * inverse)) if n else 0
+        low.append(lo)
+        dims.append(hi - lo + 1)
+    bits = tuple(max(1, (d - 1).bit_length()) for d in dims)
+    if sum(bits) > 63:
+        raise ValueError("the cloud spans more voxels than one int64 key holds")
+    row_bits = max(1, int(n).bit_length())
+    composite = sum(bits) + row_bits <= 63
+    keys = np.zeros(n, dtype=np.int64)
+    index = np.empty(n, dtype=np.int64)
+    product = np.empty(n, dtype=np.float32)
+    shifts = (bits[1] + bits[2], bits[2], 0)
+    for axis in range(3):
+        _pcl_axis(xyz[:, axis], voxel_m, product, index)
+        index -= low[axis]
+        index <<= shifts[axis] + (row_bits if composite else 0)
+        keys |= index
+    del index, product
+    if composite:
+        # One sort of (key, row) packed together: several times faster than a stable argsort.
+        keys |= np.arange(n, dtype=np.int64)
+        keys.sort()
+        order = (keys & ((1 << row_bits) - 1)).astype(_index_dtype(n))
+        keys >>= row_bits
+    else:
+        order = np.argsort(keys, kind="stable").astype(_index_dtype(n))
+        keys = keys[order]
+    starts = _segment_starts(keys).astype(_index_dtype(n))
+    voxel_keys = keys[starts]
+    del keys
+    counts = np.diff(np.append(starts, n)).astype(_index_dtype(n))
+    centroids, voxel_labels = _centroids_and_labels(xyz, labels, order, starts)
+    dims_t = (dims[0], dims[1], dims[2])
+    cells = dims[0] * dims[1] * dims[2]
+    if cells > _RANK_CELLS:
+        return VoxelGrid(order, starts, counts, voxel_keys, bits, centroids, voxel_labels, dims_t)
+    axes = VoxelGrid(order, starts, counts, voxel_keys, bits, centroids, voxel_labels, dims_t).axis_indices(voxel_keys)
+    occupied = np.zeros(-(-cells // 64) * 64, dtype=bool)
+    occupied[(axes[0] * dims[1] + axes[1]) * dims[2] + axes[2]] = True
+    del axes
+    words = np.packbits(occupied, bitorder="little").view(np.uint64)
+    del occupied
+    before = np.concatenate([[0], np.cumsum(np.bitwise_count(words), dtype=np.int64)[:-1]])
+    return VoxelGrid(order, starts, counts, voxel_keys, bits, centroids, voxel_labels, dims_t, words, before)
+
+
+# Row gathers use np.take(axis=0): numpy's fancy indexing of an (N, 3) array is 2-3x slower.
+def _distances(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Row-wise Euclidean distance of float32 points, in float64, squares summed x, y, z."""
+    diff = np.asarray(a, np.float64) - np.asarray(b, np.float64)
+    return np.sqrt(diff[:, 0] * diff[:, 0] + diff[:, 1] * diff[:, 1] + diff[:, 2] * diff[:, 2])
+
+
+_NEIGHBOURS = np.array([(dx, dy, dz) for dx in (-1, 0, 1) for dy in (-1, 0, 1) for dz in (-1, 0, 1)], np.int64)
+#: Touched voxels matched at once (27 candidates each): bounds the temporaries to ~100 MB.
+_MATCH_CHUNK = 200_000
+
+
+@dataclass(frozen=True)
+class Estimate:
+    """The estimate's centroids and labels: the ground truth's own for voxels the method left
+    untouched, ``centroids`` / ``labels`` for the (sorted) ``changed`` voxels."""
+
+    grid: VoxelGrid
+    present: np.ndarray
+    changed: np.ndarray
+    centroids: np.ndarray
+    labels: np.ndarray
+
+    def _slots(self, voxels: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        slot = np.minimum(np.searchsorted(self.changed, voxels), max(len(self.changed) - 1, 0))
+        is_changed = (self.changed[slot] == voxels) if len(self.changed) else np.zeros(len(voxels), bool)
+        return slot, is_changed
+
+    def centroids_of(self, voxels: np.ndarray) -> np.ndarray:
+        out = np.take(self.grid.centroids, voxels, axis=0)
+        slot, is_changed = self._slots(voxels)
+        out[is_changed] = np.take(self.centroids, slot[is_changed], axis=0)
+        return out
+
+    def labels_of(self, voxels: np.ndarray) -> np.ndarray:
+        out = self.grid.labels[voxels]
+        slot, is_changed = self._slots(voxels)
+        out[is_changed] = self.labels[slot[is_changed]]
+        return out
+
+
+def _nearest_in_neighbourhood(estimate: Estimate, voxels: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """For each voxel of ``voxels``, the distance to the nearest estimate centroid in its 27
+    neighbouring voxels and that voxel (the lowest on a tie; ``inf, -1`` when there is none).
+
+    Exact for any match radius below the voxel size: an estimate centroid lies in the closed cube
+    of its voxel, so one closer than a voxel is in a neighbouring voxel."""
+    grid, present = estimate.grid, estimate.present
+    distance = np.full(len(voxels), np.inf)
+    partner = np.full(len(voxels), -1, dtype=np.int64)
+    limits = grid.dims
+    for lo in range(0, len(voxels), _MATCH_CHUNK):
+        chunk = voxels[lo: lo + _MATCH_CHUNK]
+        axes = grid.axis_indices(grid.keys[chunk])
+        best_d = np.full(len(chunk), np.inf)
+        best_j = np.full(len(chunk), len(grid.keys), dtype=np.int64)
+        queries = np.take(grid.centroids, chunk, axis=0)
+        for offset in _NEIGHBOURS:
+            moved = [axes[a] + offset[a] for a in range(3)]
+            valid = np.ones(len(chunk), dtype=bool)
+            for a in range(3):
+                valid &= (moved[a] >= 0) & (moved[a] < limits[a])
+            rows = np.flatnonzero(valid)
+            found = grid.find([m[rows] for m in moved])
+            hit = found >= 0
+            hit[hit] = present[found[hit]]
+            rows, found = rows[hit], found[hit]
+            d = _distances(np.take(queries, rows, axis=0), estimate.centroids_of(found))
+            better = (d < best_d[rows]) | ((d == best_d[rows]) & (found < best_j[rows]))
+            best_d[rows[better]] = d[better]
+            best_j[rows[better]] = found[better]
+        has = np.isfinite(best_d)
+        distance[lo: lo + len(chunk)][has] = best_d[has]
+        partner[lo: lo + len(chunk)][has] = best_j[has]
+    return distance, partner
+
+
+def _nearest(targets: np.ndarray, queries: np.ndarray, reach: float) -> tuple[np.ndarray, np.ndarray]:
+    """For each query, (distance, index) of its nearest target by :func:`_distances`, the lowest
+    index among equally near ones; ``inf, -1`` beyond ``reach``. (A k-d tree: for match radii of a
+    voxel or more, where the neighbourhood search does not apply.)"""
+    from pykdtree.kdtree import KDTree
+
+    distance = np.full(len(queries), np.inf)
+    index = np.full(len(queries), -1, dtype=np.int64)
+    if len(targets) == 0 or len(queries) == 0:
+        return distance, index
+    targets64 = np.ascontiguousarray(targets, dtype=np.float64)
+    tree = KDTree(targets64, leafsize=32)
+    k = min(2, len(targets))
+    d, i = tree.query(np.ascontiguousarray(queries, dtype=np.float64), k=k, distance_upper_bound=reach)
+    d, i = d.reshape(len(queries), k), i.reshape(len(queries), k)
+    found = np.isfinite(d[:, 0])
+    index[found] = i[found, 0]
+    distance[found] = _distances(queries[found], targets[index[found]])
+    # Two candidates this close: the tree's order and rounding must not pick; decide by the formula.
+    unsure = np.zeros(len(queries), bool)
+    if k == 2:
+        second = np.isfinite(d[:, 1])
+        unsure[second] = d[second, 1] - d[second, 0] <= _RADIUS_BAND_M
+    for row in np.flatnonzero(unsure):
+        kk = 8
+        while True:
+            kk = min(kk, len(targets))
+            dd, ii = tree.query(queries[row: row + 1].astype(np.float64), k=kk, distance_upper_bound=reach)
+            dd, ii = np.atleast_1d(dd[0]), np.atleast_1d(ii[0])
+            if kk == len(targets) or not np.isfinite(dd[-1]) or dd[-1] > dd[0] + 2 * _RADIUS_BAND_M:
+                break
+            kk *= 4
+        candidates = ii[np.isfinite(dd)]
+        exact = _distances(np.repeat(queries[row: row + 1], len(candidates), axis=0), targets[candidates])
+        best = exact.min()
+        index[row] = candidates[exact == best].min()
+        distance[row] = best
+    return distance, index
+
+
+def evaluate_voxel_prpr(inputs: EvalInputs, voxel_m: float, match_distance_m: float,
+                        transfer_distance_m: float) -> dict[str, Any]:
+    gt_labels = inputs.gt_labels
+    grid = inputs.derive(("voxel_prpr_grid", float(voxel_m)), lambda: pcl_voxel_grid(inputs.gt_xyz, gt_labels, voxel_m))
+    gt_dynamic_voxel = grid.labels == 1
+    static_total = int(np.count_nonzero(~gt_dynamic_voxel))
+    dynamic_total = len(grid.labels) - static_total
+    kept_sorted = inputs.kept(transfer_distance_m)[grid.order]
+    kept_counts = np.add.reduceat(kept_sorted, grid.starts, dtype=np.int64) if len(grid.starts) else np.zeros(0, np.int64)
+    untouched = kept_counts == grid.counts
+    present = kept_counts > 0
+
+    # The estimate: one centroid per voxel with a kept point; an untouched voxel's is the ground
+    # truth's own (same points, same order, same sums), the others are computed from their kept points.
+    touched_present = np.flatnonzero(~untouched & present)
+    centroids, labels = np.zeros((0, 3), np.float32), np.zeros(0, np.uint8)
+    if len(touched_present):
+        positions = np.flatnonzero(kept_sorted & np.repeat(~untouched & present, grid.counts))
+        runs = kept_counts[touched_present]  # each such voxel's kept points, in voxel order
+        sub_starts = np.concatenate([[0], np.cumsum(runs)[:-1]])
+        centroids, labels = _centroids_and_labels(inputs.gt_xyz, gt_labels, grid.order[positions], sub_starts)
+    del kept_sorted
+    estimate = Estimate(grid, present, touched_present, centroids, labels)
+
+    # Untouched voxels match themselves at distance 0; the rest look for their nearest estimate.
+    same_class = untouched.copy()
+    pending = np.flatnonzero(~untouched)
+    if match_distance_m < voxel_m:
+        distance, partner = _nearest_in_neighbourhood(estimate, pending)
+    else:
+        est_index = np.flatnonzero(present)
+        distance, nearest = _nearest(estimate.centroids_of(est_index), np.take(grid.centroids, pending, axis=0),
+                                     match_distance_m + 1e-6)
+        partner = np.where(nearest >= 0, est_index[np.maximum(nearest, 0)], -1)
+    matched = distance < match_distance_m
+    same_class[pending[matched]] = estimate.labels_of(partner[matched]) == grid.labels[pending[matched]]
+    static_preserved = int(np.count_nonzero(same_class & ~gt_dynamic_voxel))
+    dynamic_preserved = int(np.count_nonzero(same_class & gt_dynamic_voxel))
+    return {
+        **percent_scores(static_preserved, static_total, dynamic_preserved, dynamic_total),
+        "static_voxels": static_total,
+        "dynamic_voxels": dynamic_total,
+        "static_preserved": static_preserved,
+        "dynamic_preserved": dynamic_preserved,
+        "estimate_voxels": int(np.count_nonzero(present)),
+    }
+
+
+# -- FreeDOM's strict voxel sets ---------------------------------------------------------------------
+def _freedom_axis(column: np.ndarray, voxel_m: float, product: np.ndarray, out: np.ndarray) -> np.ndarray:
+    """FreeDOM's voxel index along one axis: ``floor(double(p) * (1.0 / voxel))``; ``product`` is
+    float64 scratch, ``out`` int64."""
+    np.multiply(column, 1.0 / float(voxel_m), out=product, dtype=np.float64)
+    np.floor(product, out=product)
+    out[...] = product
+    return out
+
+
+def freedom_voxel_indices(xyz: np.ndarray, voxel_m: float) -> np.ndarray:
+    """(N, 3) int64 FreeDOM voxel indices, the grid of ``strict_voxel``."""
+    out = np.empty((len(xyz), 3), dtype=np.int64)
+    product, index = np.empty(len(xyz), np.float64), np.empty(len(xyz), np.int64)
+    for axis in range(3):
+        out[:, axis] = _freedom_axis(xyz[:, axis], voxel_m, product, index)
+    return out
+
+
+@dataclass(frozen=True)
+class VoxelSets:
+    """The ground truth's occupied voxels: any static point makes a voxel static; a voxel with
+    dynamic points only is dynamic. ``static`` and ``dynamic`` are bools per cell of the ground
+    truth's box (``dense``) or sorted cell numbers."""
+
+    low: np.ndarray
+    dims: np.ndarray
+    static: np.ndarray
+    dynamic: np.ndarray
+    dense: bool
+
+    def flat(self, xyz: np.ndarray, voxel_m: float) -> np.ndarray:
+        """The cell numbers of the points of ``xyz`` inside the ground truth's box (FreeDOM's
+        voxel index, one axis at a time, in place: no (N, 3) temporaries)."""
+        flat = np.zeros(len(xyz), dtype=np.int64)
+        inside = np.ones(len(xyz), dtype=bool)
+        column = np.empty(len(xyz), dtype=np.float64)
+        index = np.empty(len(xyz), dtype=np.int64)
+        for axis in range(3):
+            _freedom_axis(xyz[:, axis], voxel_m, column, index)
+            index -= self.low[axis]
+            inside &= (index >= 0) & (index < self.dims[axis])
+            if self.dense:
+                flat *= self.dims[axis]
+                flat += index
+            else:
+                index <<= _AXIS_BITS * (2 - axis)
+                flat |= index
+        return flat if inside.all() else flat[inside]
+
+
+def strict_voxel_sets(xyz: np.ndarray, labels: np.ndarray, voxel_m: float) -> VoxelSets:
+    if len(xyz):
+        low = np.array([np.floor(np.float64(xyz[:, a].min()) * (1.0 / voxel_m)) for a in range(3)], np.int64)
+        high = np.array([np.floor(np.float64(xyz[:, a].max()) * (1.0 / voxel_m)) for a in range(3)], np.int64)
+    else:
+        low, high = np.zeros(3, np.int64), np.zeros(3, np.int64)
+    dims = high - low + 1
+    dense = int(np.prod(dims)) <= _DENSE_CELLS
+    if not dense and np.any(dims > 2**_AXIS_BITS):
+        raise ValueError("the ground truth spans more voxels than the packed keys hold (2^21 per axis)")
+    empty = VoxelSets(low, dims, np.zeros(0), np.zeros(0), dense)
+    if dense:
+        static = np.zeros(int(np.prod(dims)), dtype=bool)
+        dynamic = np.zeros(int(np.prod(dims)), dtype=bool)
+        for lo in range(0, len(xyz), _CHUNK):  # in pieces: the temporaries stay small
+            flat = empty.flat(xyz[lo: lo + _CHUNK], voxel_m)
+            is_static = labels[lo: lo + _CHUNK] == 0
+            static[flat[is_static]] = True
+            dynamic[flat[~is_static]] = True
+        dynamic &= ~static
+    else:
+        flat = empty.flat(xyz, voxel_m)
+        is_static = labels == 0
+        static = np.unique(flat[is_static])
+        dynamic = np.setdiff1d(np.unique(flat[~is_static]), static, assume_unique=True)
+    return VoxelSets(low, dims, static, dynamic, dense)
+
+
+def evaluate_strict_voxel(inputs: EvalInputs, voxel_m: float) -> dict[str, Any]:
+    sets = inputs.derive(("strict_voxel_sets", float(voxel_m)),
+                         lambda: strict_voxel_sets(inputs.gt_xyz, inputs.gt_labels, voxel_m))
+    points = inputs.output_points()
+    if sets.dense:
+        occupied = np.zeros(len(sets.static), dtype=bool)
+        for lo in range(0, len(points), _CHUNK):
+            occupied[sets.flat(points[lo: lo + _CHUNK], voxel_m)] = True
+        static_total, dynamic_total = int(np.count_nonzero(sets.static)), int(np.count_nonzero(sets.dynamic))
+        static_preserved = int(np.count_nonzero(occupied & sets.static))
+        dynamic_preserved = int(np.count_nonzero(occupied & sets.dynamic))
+        output_voxels = int(np.count_nonzero(occupied))
+    else:
+        occupied = np.unique(sets.flat(points, voxel_m))
+        static_total, dynamic_total = len(sets.static), len(sets.dynamic)
+        static_preserved = len(np.intersect1d(occupied, sets.static, assume_unique=True))
+        dynamic_preserved = len(np.intersect1d(occupied, sets.dynamic, assume_unique=True))
+        output_voxels = len(occupied)
+    return {
+        **percent_scores(static_preserved, static_total, dynamic_preserved, dynamic_total),
+        "static_voxels": static_total,
+        "dynamic_voxels": dynamic_total,
+        "static_preserved": static_preserved,
+        "dynamic_preserved": dynamic_preserved,
+        "output_voxels_on_gt": output_voxels,
+    }
+
+
+#: ERASOR's match radius: half a voxel's space diagonal.
+def erasor_match_distance(voxel_m: float) -> float:
+    return voxel_m * math.sqrt(3.0) / 2.0
