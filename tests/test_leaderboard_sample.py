@@ -81,3 +81,29 @@ def test_demo_writes_only_under_its_out_folder(tmp_path):
     assert (work / "README.md").read_text() == f"{START}\n{END}\n"
     assert (work / "demo-out" / "LEADERBOARD.md").is_file()
     assert "| Methods |" in done.stdout
+
+
+SEED_PAPER_METHODS = ("octomap", "octomap_g", "octomap_gf", "removert", "erasor")
+
+
+def _committed_scores() -> dict[tuple[str, str], dict]:
+    from dynbench.leaderboard.report import select
+
+    selection = select(ResultsStore(SAMPLE, create=False).records(), _settings()["datasets"])
+    return {pair: rec["metrics"]["pointwise"] for pair, rec in selection.records.items() if rec["status"] == "ok"}
+
+
+def test_committed_table_one_shows_the_published_kitti_pattern_on_kitti_urban():
+    """The seed paper's pattern on KITTI 00 (its Table I), which the suite's KITTI-00-like preset
+    must show with the published methods: Octomap removes most dynamic points but also static ones
+    that ground filtering saves, Removert keeps the most static points and removes the fewest
+    dynamic ones, and ERASOR's DA is above its SA (it removes aggressively). (kitti-highway does
+    not show all of it: docs/simulator.md has its numbers.)"""
+    dataset = "synthetic/kitti-urban"
+    scores = _committed_scores()
+    got = {m: scores[(m, dataset)] for m in SEED_PAPER_METHODS}
+    assert got["octomap"]["DA"] >= 85.0, got["octomap"]
+    assert got["octomap"]["SA"] < got["octomap_g"]["SA"], (got["octomap"], got["octomap_g"])
+    assert max(got, key=lambda m: got[m]["SA"]) == "removert", got
+    assert min(got, key=lambda m: got[m]["DA"]) == "removert", got
+    assert got["erasor"]["DA"] > got["erasor"]["SA"], got["erasor"]
