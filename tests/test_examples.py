@@ -89,5 +89,7 @@ def test_the_onnx_example_builds_registers_and_runs(tmp_path):
                           tmp_path / "out", cwd=example, env=env, timeout=600).stdout)
     pointwise = run["metrics"]["pointwise"]
     assert pointwise["AA"] > 60, pointwise
-    assert run["runtime"]["frames"] == 6 and run["runtime"]["frame_mean_s"] > 0
+    from dynbench.datasets.simulator.presets import PRESETS
+
+    assert run["runtime"]["frames"] == PRESETS["kitti-urban"].default.frames and run["runtime"]["frame_mean_s"] > 0
     assert "not_applicable" not in run["metrics"]["pr_curve"]  # it wrote scores: a PR curve
