@@ -143,10 +143,11 @@ def environment() -> dict[str, Any]:
         {"name": p.name, "version": p.version, "builtin": p.builtin, "distribution": p.distribution}
         for p in get_registry().host.plugins()
     ]
+    build = build_info()
     return {
         "dynbench_version": dynbench.__version__,
-        "dynbench_commit": build_info()["commit"],
-        "dynbench_commit_dirty": build_info()["dirty"],
+        "dynbench_commit": build["commit"],
+        "dynbench_commit_dirty": build["dirty"],
         "python": platform.python_version(),
         "platform": platform.platform(),
         "plugins": plugins,

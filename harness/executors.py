@@ -30,9 +30,9 @@ from functools import lru_cache
 from pathlib import Path
 from typing import Any, Iterator
 
-from dynbench.harness.status import RunState
 from dynbench.harness.methods import MethodSpec
 from dynbench.harness.results.keys import RunKey
+from dynbench.harness.status import RunState
 
 #: The most of a method's log a distributed run sends back (its end; the rest stays on the worker).
 LOG_RETURN_BYTES = 1 << 20

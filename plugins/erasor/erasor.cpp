@@ -10,6 +10,7 @@
 #include <Eigen/SVD>
 
 #include "dynbench/pcd_io.hpp"
+#include "dynbench/pcl_mean_covariance.hpp"
 #include "dynbench/prior_map.hpp"
 #include "dynbench/threads.hpp"
 #include "dynbench/timer.hpp"
@@ -221,41 +222,6 @@ Eigen::Vector3f shifted(const Eigen::Vector3f& p, const Eigen::Vector3d& offset)
           static_cast<float>(p.z() + offset.z())};
 }
 
-// pcl::computeMeanAndCovarianceMatrix (PCL 1.13, float): sums shifted by the first point.
-// Returns false for an empty cloud, where PCL leaves both outputs unwritten.
-bool mean_and_covariance(const std::vector<Eigen::Vector3f>& cloud, Eigen::Matrix3f& cov, Eigen::Vector3f& mean) {
-  if (cloud.empty()) return false;
-  const Eigen::Vector3f k = cloud.front();
-  float accu[9] = {0, 0, 0, 0, 0, 0, 0, 0, 0};
-  for (const Eigen::Vector3f& p : cloud) {
-    const float x = p.x() - k.x();
-    const float y = p.y() - k.y();
-    const float z = p.z() - k.z();
-    accu[0] += x * x;
-    accu[1] += x * y;
-    accu[2] += x * z;
-    accu[3] += y * y;
-    accu[4] += y * z;
-    accu[5] += z * z;
-    accu[6] += x;
-    accu[7] += y;
-    accu[8] += z;
-  }
-  const auto n = static_cast<float>(cloud.size());
-  for (float& a : accu) a /= n;
-  mean = {accu[6] + k.x(), accu[7] + k.y(), accu[8] + k.z()};
-  cov(0, 0) = accu[0] - accu[6] * accu[6];
-  cov(0, 1) = accu[1] - accu[6] * accu[7];
-  cov(0, 2) = accu[2] - accu[6] * accu[8];
-  cov(1, 1) = accu[3] - accu[7] * accu[7];
-  cov(1, 2) = accu[4] - accu[7] * accu[8];
-  cov(2, 2) = accu[5] - accu[8] * accu[8];
-  cov(1, 0) = cov(0, 1);
-  cov(2, 0) = cov(0, 2);
-  cov(2, 1) = cov(1, 2);
-  return true;
-}
-
 }  // namespace
 
 std::vector<std::uint8_t> fit_ground(const std::vector<Eigen::Vector3f>& points, const Eigen::Vector3d& centre,
@@ -290,10 +256,11 @@ std::vector<std::uint8_t> fit_ground(const std::vector<Eigen::Vector3f>& points,
     Eigen::Matrix3f cov;
     Eigen::Vector3f mean;
     // No seeds: PCL leaves the plane undefined; taken here as no ground at all.
-    if (!mean_and_covariance(ground, cov, mean)) {
+    if (ground.empty()) {
       std::fill(is_ground.begin(), is_ground.end(), 0);
       break;
     }
+    pcl_mean_and_covariance(ground.size(), [&](std::size_t i) { return ground[i]; }, cov, mean);
     const Eigen::JacobiSVD<Eigen::MatrixXf> svd(Eigen::MatrixXf(cov), Eigen::ComputeFullU);
     const Eigen::Vector3f normal = svd.matrixU().col(2);
     const float d_float = -((normal.x() * mean.x() + normal.y() * mean.y()) + normal.z() * mean.z());

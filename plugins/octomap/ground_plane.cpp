@@ -10,6 +10,8 @@
 #include <random>
 #include <utility>
 
+#include "dynbench/pcl_mean_covariance.hpp"
+
 namespace dynbench::octomap_method {
 
 double Plane::height_at(double x, double y) const {
@@ -208,41 +210,6 @@ class PclPerpendicularPlane {
   PclRandom rnd_;
 };
 
-// pcl::computeMeanAndCovarianceMatrix (float, shifted by the first point, dense cloud).
-void pcl_mean_and_covariance(const PclPerpendicularPlane& model, const std::vector<std::uint32_t>& indices,
-                             Eigen::Matrix3f& covariance, Eigen::Vector4f& centroid) {
-  Eigen::Matrix<float, 1, 9, Eigen::RowMajor> accu = Eigen::Matrix<float, 1, 9, Eigen::RowMajor>::Zero();
-  Eigen::Vector3f k(0.0f, 0.0f, 0.0f);
-  if (!indices.empty()) k = model.at(static_cast<int>(indices.front()));
-  for (const std::uint32_t index : indices) {
-    const Eigen::Vector3f& p = model.at(static_cast<int>(index));
-    const float x = p.x() - k.x(), y = p.y() - k.y(), z = p.z() - k.z();
-    accu[0] += x * x;
-    accu[1] += x * y;
-    accu[2] += x * z;
-    accu[3] += y * y;
-    accu[4] += y * z;
-    accu[5] += z * z;
-    accu[6] += x;
-    accu[7] += y;
-    accu[8] += z;
-  }
-  accu /= static_cast<float>(indices.size());
-  centroid[0] = accu[6] + k.x();
-  centroid[1] = accu[7] + k.y();
-  centroid[2] = accu[8] + k.z();
-  centroid[3] = 1;
-  covariance.coeffRef(0) = accu[0] - accu[6] * accu[6];
-  covariance.coeffRef(1) = accu[1] - accu[6] * accu[7];
-  covariance.coeffRef(2) = accu[2] - accu[6] * accu[8];
-  covariance.coeffRef(4) = accu[3] - accu[7] * accu[7];
-  covariance.coeffRef(5) = accu[4] - accu[7] * accu[8];
-  covariance.coeffRef(8) = accu[5] - accu[8] * accu[8];
-  covariance.coeffRef(3) = covariance.coeff(1);
-  covariance.coeffRef(6) = covariance.coeff(2);
-  covariance.coeffRef(7) = covariance.coeff(5);
-}
-
 // pcl::computeRoots2 (note the double 4.0: that subtraction is in double).
 void pcl_compute_roots2(const float& b, const float& c, Eigen::Vector3f& roots) {
   roots(0) = 0.0f;
@@ -313,8 +280,10 @@ void PclPerpendicularPlane::optimize_model_coefficients(const std::vector<std::u
     return;
   }
   Eigen::Matrix3f covariance;
-  Eigen::Vector4f centroid;
-  pcl_mean_and_covariance(*this, inliers, covariance, centroid);
+  Eigen::Vector3f mean;
+  pcl_mean_and_covariance(
+      inliers.size(), [&](std::size_t i) { return at(static_cast<int>(inliers[i])); }, covariance, mean);
+  const Eigen::Vector4f centroid(mean.x(), mean.y(), mean.z(), 1.0f);
   const Eigen::Vector3f normal = pcl_eigen33(covariance);
   optimized.resize(4);
   optimized[0] = normal[0];
