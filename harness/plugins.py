@@ -35,6 +35,7 @@ BUILTIN_PLUGINS: tuple[str, ...] = (
     "dynbench.plugins.baselines.plugin",
     "dynbench.plugins.erasor.plugin",
     "dynbench.plugins.removert.plugin",
+    "dynbench.plugins.beautymap.plugin",
     "dynbench.plugins.octomap.plugin",
     "dynbench.datasets.plugin",
     "dynbench.harness.user_methods",

@@ -1,0 +1,1 @@
+"""BeautyMap, the native reference method (C++ in this folder; the spec in :mod:`.plugin`)."""
