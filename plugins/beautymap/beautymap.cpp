@@ -188,13 +188,16 @@ MapColumns encode_map(const std::vector<Eigen::Vector3f>& points, const Eigen::V
   map.point_sub.assign(n, -1);
 
   // The hotfix: map points += VIEWPOINT translation (float64 sum stored in the float32 array).
-  std::vector<Eigen::Vector3f> shifted(n);
+  const auto shifted = [&](const Eigen::Vector3f& p) {
+    Eigen::Vector3f s;
+    for (int a = 0; a < 3; ++a) s[a] = static_cast<float>(static_cast<double>(p[a]) + viewpoint[a]);
+    return s;
+  };
   Eigen::Vector3f lo = Eigen::Vector3f::Constant(std::numeric_limits<float>::infinity());
   bool any = false;
   for (std::size_t i = 0; i < n; ++i) {
     if (!points[i].allFinite()) continue;
-    for (int a = 0; a < 3; ++a) shifted[i][a] = static_cast<float>(static_cast<double>(points[i][a]) + viewpoint[a]);
-    lo = lo.cwiseMin(shifted[i]);
+    lo = lo.cwiseMin(shifted(points[i]));
     any = true;
   }
   if (!any) return map;
@@ -207,7 +210,7 @@ MapColumns encode_map(const std::vector<Eigen::Vector3f>& points, const Eigen::V
   float min_y = std::numeric_limits<float>::infinity();
   for (std::size_t i = 0; i < n; ++i) {
     if (!points[i].allFinite()) continue;
-    local[i] = shifted[i] - lo;
+    local[i] = shifted(points[i]) - lo;
     max_x = std::max(max_x, local[i].x());
     max_y = std::max(max_y, local[i].y());
     min_x = std::min(min_x, local[i].x());
@@ -260,8 +263,6 @@ MapColumns encode_map(const std::vector<Eigen::Vector3f>& points, const Eigen::V
       const std::uint32_t b = cell_count[c];
       const std::uint32_t e = cell_count[c + 1];
       if (b == e) continue;
-      std::stable_sort(sorted.begin() + b, sorted.begin() + e,
-                       [&](std::uint32_t p, std::uint32_t q) { return z_index[p] < z_index[q]; });
       double min_z = std::numeric_limits<double>::infinity();
       for (std::uint32_t s = b; s < e; ++s) min_z = std::min(min_z, static_cast<double>(local[sorted[s]].z()));
       neighbours.clear();
@@ -294,38 +295,56 @@ MapColumns encode_map(const std::vector<Eigen::Vector3f>& points, const Eigen::V
     const std::uint32_t b = cell_count[c];
     const std::uint32_t e = cell_count[c + 1];
     if (b == e) continue;
+    std::stable_sort(sorted.begin() + b, sorted.begin() + e,
+                     [&](std::uint32_t p, std::uint32_t q) { return z_index[p] < z_index[q]; });
     const double min_z = map.min_z[c];
-    std::vector<std::int64_t> bin_of(e - b);
+    const std::uint32_t size = e - b;
+    std::vector<double> z(size);
+    std::vector<std::int64_t> bin_of(size);
     for (std::uint32_t s = b; s < e; ++s) {
-      bin_of[s - b] = as_int((static_cast<double>(local[sorted[s]].z()) - min_z) / uz);
+      z[s - b] = static_cast<double>(local[sorted[s]].z());
+      bin_of[s - b] = as_int((z[s - b] - min_z) / uz);
     }
     const Registration bins = register_bins(bin_of, max_height);
     for (std::uint32_t s = b; s < e; ++s) map.point_bin[sorted[s]] = static_cast<std::int8_t>(bins.slot[s - b]);
     map.bits[c] = static_cast<Column>(bins.bins);
-    std::vector<std::uint32_t> members;   // the node's points (positions in the cell)
-    std::vector<std::int64_t> sub_of;     // the sub-bin values the node was given
+    // Positions by bin value, in cell order (a counting sort): bins 0 .. max_height - 2, then
+    // every value >= max_height - 1 together.
+    std::vector<std::uint32_t> bucket_begin(static_cast<std::size_t>(max_height) + 1, 0);
+    const auto bucket = [&](std::int64_t v) { return v < 0 ? -1 : static_cast<int>(std::min<std::int64_t>(v, max_height - 1)); };
+    for (std::int64_t v : bin_of) {
+      const int k = bucket(v);
+      if (k >= 0) ++bucket_begin[static_cast<std::size_t>(k) + 1];
+    }
+    for (int k = 0; k < max_height; ++k) bucket_begin[k + 1] += bucket_begin[k];
+    std::vector<std::uint32_t> by_bin(bucket_begin[static_cast<std::size_t>(max_height)]);
+    {
+      std::vector<std::uint32_t> next(bucket_begin.begin(), bucket_begin.end() - 1);
+      for (std::uint32_t p = 0; p < size; ++p) {
+        const int k = bucket(bin_of[p]);
+        if (k >= 0) by_bin[next[static_cast<std::size_t>(k)]++] = p;
+      }
+    }
+    std::vector<std::int64_t> sub_of;  // the sub-bin values the node was given
     for (int bin : set_bits(static_cast<Column>(bins.bins))) {
-      members.clear();
-      sub_of.clear();
       // The over-height node (bin max_height - 2, made at step max_height - 1) holds the points
       // of bins >= max_height - 1 but is given the sub-bins of bin max_height - 1 only.
       const bool over = bins.overheight && bin == max_height - 2;
       const int step = over ? max_height - 1 : bin;
       const double base = static_cast<double>(step) * uz;
-      for (std::uint32_t p = 0; p < e - b; ++p) {
-        const std::int64_t v = bin_of[p];
-        if (over ? v >= max_height - 1 : v == bin) members.push_back(p);
-        if (v == step) {
-          const double z = static_cast<double>(local[sorted[b + p]].z());
-          sub_of.push_back(as_int(((z - base) - min_z) / sub_height));
-        }
+      const std::uint32_t* members = by_bin.data() + bucket_begin[static_cast<std::size_t>(step)];
+      const std::uint32_t count = bucket_begin[static_cast<std::size_t>(step) + 1] - bucket_begin[static_cast<std::size_t>(step)];
+      sub_of.clear();
+      for (std::uint32_t q = 0; q < count; ++q) {
+        if (bin_of[members[q]] != step) continue;
+        sub_of.push_back(as_int(((z[members[q]] - base) - min_z) / sub_height));
       }
       const Registration subs = register_bins(sub_of, max_height);
-      for (std::size_t q = 0; q < members.size(); ++q) {
+      for (std::uint32_t q = 0; q < count; ++q) {
         const int slot = q < subs.slot.size() ? subs.slot[q] : -1;
         map.point_sub[sorted[b + members[q]]] = static_cast<std::int8_t>(slot);
       }
-      cell_ground[c].push_back(ground_split(subs.count, static_cast<std::uint32_t>(members.size()), config.ground_ratio));
+      cell_ground[c].push_back(ground_split(subs.count, count, config.ground_ratio));
     }
   }
   map.bin_begin.assign(cells + 1, 0);
