@@ -171,6 +171,10 @@ TEST(RestorationMask, NegativeLineOfSightTruncatesLikeTheBuild) {
   q.k = 0.0;
   q.scan_bits[q.cell(20, 28)] = 0b1;
   EXPECT_EQ(bm::restoration_mask(q, bm::Config{})[q.cell(20, 28)], (bm::Column{1} << 32) - 1);
+  q.viewpoint_z = -21.2;  // int(-20.7) = -20 -> 2**32 - 2**-20 -> 2**32 - 1
+  EXPECT_EQ(bm::restoration_mask(q, bm::Config{})[q.cell(20, 28)], (bm::Column{1} << 32) - 1);
+  q.viewpoint_z = -23.2;  // int(-22.7) = -22: 2**32 - 2**-22 rounds to 2**32, bits 0-31 unprotected
+  EXPECT_EQ(bm::restoration_mask(q, bm::Config{})[q.cell(20, 28)], bm::Column{1} << 32);
   q.k = std::numeric_limits<double>::quiet_NaN();
   EXPECT_THROW(bm::restoration_mask(q, bm::Config{}), std::domain_error);
 }
