@@ -257,6 +257,7 @@ MapColumns encode_map(const std::vector<Eigen::Vector3f>& points, const Eigen::V
   const int window = config.median_window;
   const auto needed = static_cast<std::size_t>(as_int(static_cast<double>(window * window) * config.median_valid_share));
   std::vector<double> neighbours;
+  std::vector<std::int64_t> bin_values;
   for (int x = 0; x < map.order; ++x) {
     for (int y = 0; y < map.order; ++y) {
       const std::size_t c = map.cell(x, y);
@@ -283,12 +284,22 @@ MapColumns encode_map(const std::vector<Eigen::Vector3f>& points, const Eigen::V
       }
       map.min_z[c] = min_z;
       map.occupied[c] = 1;
+      // The cell's bins (their number sizes its entries of ground_bits below).
+      bin_values.clear();
+      for (std::uint32_t s = b; s < e; ++s) {
+        bin_values.push_back(as_int((static_cast<double>(local[sorted[s]].z()) - min_z) / uz));
+      }
+      map.bits[c] = static_cast<Column>(register_bins(bin_values, max_height).bins);
     }
   }
+  map.bin_begin.assign(cells + 1, 0);
+  for (std::size_t c = 0; c < cells; ++c) {
+    map.bin_begin[c + 1] = map.bin_begin[c] + static_cast<std::uint32_t>(popcount(static_cast<std::uint64_t>(map.bits[c])));
+  }
+  map.ground_bits.assign(map.bin_begin[cells], 0);
 
   // Bins and sub-bins of every cell (independent per cell).
   const double sub_height = config.sub_bin_height();
-  std::vector<std::vector<std::uint64_t>> cell_ground(cells);
 #pragma omp parallel for schedule(dynamic, 64)
   for (std::int64_t ci = 0; ci < static_cast<std::int64_t>(cells); ++ci) {
     const auto c = static_cast<std::size_t>(ci);
@@ -307,7 +318,6 @@ MapColumns encode_map(const std::vector<Eigen::Vector3f>& points, const Eigen::V
     }
     const Registration bins = register_bins(bin_of, max_height);
     for (std::uint32_t s = b; s < e; ++s) map.point_bin[sorted[s]] = static_cast<std::int8_t>(bins.slot[s - b]);
-    map.bits[c] = static_cast<Column>(bins.bins);
     // Positions by bin value, in cell order (a counting sort): bins 0 .. max_height - 2, then
     // every value >= max_height - 1 together.
     std::vector<std::uint32_t> bucket_begin(static_cast<std::size_t>(max_height) + 1, 0);
@@ -344,15 +354,10 @@ MapColumns encode_map(const std::vector<Eigen::Vector3f>& points, const Eigen::V
         const int slot = q < subs.slot.size() ? subs.slot[q] : -1;
         map.point_sub[sorted[b + members[q]]] = static_cast<std::int8_t>(slot);
       }
-      cell_ground[c].push_back(ground_split(subs.count, count, config.ground_ratio));
+      map.ground_bits[map.bin_begin[c] + static_cast<std::size_t>(popcount(bins.bins & ((std::uint64_t{1} << bin) - 1)))] =
+          ground_split(subs.count, count, config.ground_ratio);
     }
   }
-  map.bin_begin.assign(cells + 1, 0);
-  for (std::size_t c = 0; c < cells; ++c) {
-    map.bin_begin[c + 1] = map.bin_begin[c] + static_cast<std::uint32_t>(cell_ground[c].size());
-  }
-  map.ground_bits.reserve(map.bin_begin[cells]);
-  for (const auto& g : cell_ground) map.ground_bits.insert(map.ground_bits.end(), g.begin(), g.end());
   return map;
 }
 
