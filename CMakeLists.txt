@@ -39,6 +39,7 @@ set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
 
 add_subdirectory(plugins)
 add_subdirectory(adapters/native)  # the harness's launcher (uses dynbench_install_binary)
+add_subdirectory(harness/kernels)  # the scoring kernels the Python harness loads (uses dynbench_add_gtest)
 
 # Which commit the package was built from, for the records (harness/batch.py: environment()).
 # Configure runs on every pip install, so this is the commit of that install; "dirty" when tracked

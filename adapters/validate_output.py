@@ -66,14 +66,6 @@ class StagedInputs:
     def xyz(self) -> np.ndarray:
         return self._points().xyz
 
-    def cell_index(self, distance_m: float):
-        """The transfer's cell index of the input points at ``distance_m``, built once per inputs."""
-        from dynbench.harness.transfer import transfer_cell_index
-
-        # Only ever the other cloud of the transfer: its cubes, not which point is where.
-        return self._points().derive(("transfer_cells", float(distance_m), "cubes only"),
-                                     lambda: transfer_cell_index(self.xyz(), distance_m, per_point=False))
-
 
 def count_points(seq_dir: Path) -> int:
     """Points of all scans, from the PCD headers or the Parquet metadata (no point is read)."""
@@ -111,8 +103,7 @@ def check_cleaned_map(path: Path, inputs: StagedInputs) -> list[str]:
         problems.append(f"{path.name}: {bad} of {len(points)} points have NaN or infinite coordinates")
         points = points[finite]
     if len(points):
-        far = far_from_inputs(points, inputs.xyz(), INVENTED_POINT_DISTANCE_M,
-                              input_cells=inputs.cell_index(INVENTED_POINT_DISTANCE_M))
+        far = far_from_inputs(points, inputs.xyz(), INVENTED_POINT_DISTANCE_M)
         if far:
             problems.append(
                 f"{path.name}: {far} of {len(points)} points are farther than "
@@ -121,16 +112,15 @@ def check_cleaned_map(path: Path, inputs: StagedInputs) -> list[str]:
     return problems
 
 
-def far_from_inputs(points: np.ndarray, inputs_xyz: np.ndarray, distance_m: float, *, input_cells=None) -> int:
-    """How many of ``points`` have no input point within ``distance_m``; ``input_cells``: the
-    inputs' transfer cell index at that distance, when it is already built."""
+def far_from_inputs(points: np.ndarray, inputs_xyz: np.ndarray, distance_m: float) -> int:
+    """How many of ``points`` have no input point within ``distance_m``."""
     if len(inputs_xyz) == 0:
         return len(points)
     # The transfer of the metrics answers exactly this question with the roles swapped: which
-    # of these points does the other cloud "not keep"? It settles most points with a cell test.
+    # of these points does the other cloud "not keep"?
     from dynbench.harness.transfer import removed_by_cleaned_map
 
-    removed = removed_by_cleaned_map(points, inputs_xyz, distance_m, output_cells=input_cells)
+    removed = removed_by_cleaned_map(points, inputs_xyz, distance_m)
     return int(np.count_nonzero(removed))
 
 

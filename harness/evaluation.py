@@ -94,13 +94,6 @@ class EvalInputs:
         :meth:`predicted_dynamic`, by the same scoring contract."""
         return ~self.predicted_dynamic(transfer_distance_m)
 
-    def gt_cells(self, transfer_distance_m: float = TRANSFER_DISTANCE_M):
-        """The transfer's cell index of the ground truth (per point), cached with the ground truth."""
-        from dynbench.harness.transfer import transfer_cell_index
-
-        key = float(transfer_distance_m)
-        return self.derive(("transfer_cells", key), lambda: transfer_cell_index(self.gt_xyz, key))
-
     def output_points(self) -> np.ndarray:
         """The points the method kept, as a cloud: a cleaned map's own points, or for a labels
         output the ground-truth points it labelled static."""
@@ -133,8 +126,7 @@ class EvalInputs:
         if key not in self._predicted:
             from dynbench.harness.transfer import removed_by_cleaned_map
 
-            cells = self.gt_cells(key)
-            self._predicted[key] = removed_by_cleaned_map(self.gt_xyz, self.output.points, key, gt_cells=cells)
+            self._predicted[key] = removed_by_cleaned_map(self.gt_xyz, self.output.points, key)
         return self._predicted[key]
 
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from dynbench.harness.transfer import removed_by_cleaned_map, transfer_cell_index
+from dynbench.harness.transfer import removed_by_cleaned_map
 
 THRESHOLD = np.float32(0.05)
 
@@ -93,9 +93,9 @@ def test_empty_output_removes_everything_and_empty_gt_gives_empty():
 
 
 @pytest.mark.parametrize("seed", [3, 4])
-def test_a_prebuilt_cell_index_of_either_cloud_gives_the_same_answer(seed):
-    # Ground truth and output overlap only in part: output points below, above and far outside
-    # the indexed cloud's grid (which starts at that cloud's own corner) must not confuse it.
+def test_clouds_that_overlap_in_part_or_lie_far_apart_match_brute_force(seed):
+    # Output points below, above and far outside the ground truth: the grid spans both clouds,
+    # and 3e5 m between points makes it coarser than the distance (still exact, only slower).
     rng = np.random.default_rng(seed)
     gt = (rng.random((4000, 3)) * [4.0, 4.0, 1.0]).astype(np.float32)
     near = gt[rng.choice(len(gt), 2000, replace=False)] + (rng.normal(size=(2000, 3)) * 0.03).astype(np.float32)
@@ -104,73 +104,57 @@ def test_a_prebuilt_cell_index_of_either_cloud_gives_the_same_answer(seed):
     out = np.concatenate([near, outside, far])
     expected = brute_force_removed(gt, out, 0.05)
     assert 0 < expected.sum() < len(gt)
-    for kwargs in ({}, {"gt_cells": transfer_cell_index(gt, 0.05)}, {"output_cells": transfer_cell_index(out, 0.05)},
-                   {"output_cells": transfer_cell_index(out, 0.05, per_point=False)}):
-        np.testing.assert_array_equal(removed_by_cleaned_map(gt, out, 0.05, **kwargs), expected)
+    np.testing.assert_array_equal(removed_by_cleaned_map(gt, out, 0.05), expected)
+    wide = np.array([[0, 0, 0], [1e5, 0, 0], [2e5, 0.01, 0]], np.float32)
+    assert removed_by_cleaned_map(wide, np.array([[0.01, 0, 0], [2e5, 0, 0]], np.float32), 0.05).tolist() == [False, True, False]
 
 
-def test_a_cell_index_of_a_cloud_too_large_for_packed_keys_leaves_it_to_the_tree():
-    gt = np.array([[0, 0, 0], [1e5, 0, 0], [2e5, 0.01, 0]], np.float32)  # 2e5 m / 2.9 cm > 2^21 cubes
-    out = np.array([[0.01, 0, 0], [2e5, 0, 0]], np.float32)
-    index = transfer_cell_index(gt, 0.05)
-    assert not index.usable
-    assert removed_by_cleaned_map(gt, out, 0.05, gt_cells=index).tolist() == [False, True, False]
+def test_nan_and_infinite_points_are_within_reach_of_nothing():
+    gt = np.array([[0, 0, 0], [np.nan, 0, 0], [1, 1, 1], [2, 2, 2]], np.float32)
+    out = np.array([[0, 0, 0], [np.nan, 0, 0], [1, np.inf, 1], [2, 2, 2.04]], np.float32)
+    assert removed_by_cleaned_map(gt, out, 0.05).tolist() == [False, True, True, False]
 
 
-def test_a_cell_index_of_another_cloud_or_distance_is_refused():
-    gt = np.zeros((4, 3), np.float32)
-    with pytest.raises(ValueError, match="another cloud or distance"):
-        removed_by_cleaned_map(gt, gt, 0.05, gt_cells=transfer_cell_index(gt, 0.1))
-    with pytest.raises(ValueError, match="another cloud or distance"):
-        removed_by_cleaned_map(gt, gt, 0.05, output_cells=transfer_cell_index(gt[:2], 0.05))
+@pytest.mark.parametrize("threads", ["1", "2", "7"])
+def test_the_answer_does_not_depend_on_the_kernel_thread_count(threads, monkeypatch):
+    """Enough points that the kernel splits the work (pieces of 65536 points) on every thread count."""
+    from dynbench.harness import kernels
 
-
-def test_an_index_of_many_cubes_gives_the_same_answer_as_one_of_few():
-    # Past 2^16 occupied cubes the needles are sorted before the search: a second code path.
-    rng = np.random.default_rng(5)
-    out = (rng.random((120_000, 3)) * [20.0, 20.0, 2.0]).astype(np.float32)
-    gt = np.concatenate([out[::2] + (rng.normal(size=(60_000, 3)) * 0.03).astype(np.float32),
-                         (rng.random((20_000, 3)) * [20.0, 20.0, 2.0]).astype(np.float32)])
-    many = transfer_cell_index(out, 0.05)
-    assert len(many.occupied_keys) > 1 << 16
-    few = transfer_cell_index(gt, 0.05)
-    expected = removed_by_cleaned_map(gt, out, 0.05, gt_cells=few)
+    rng = np.random.default_rng(11)
+    out = (rng.random((150_000, 3)) * [20.0, 20.0, 2.0]).astype(np.float32)
+    gt = np.concatenate([out[::2] + (rng.normal(size=(75_000, 3)) * 0.03).astype(np.float32),
+                         (rng.random((75_000, 3)) * [20.0, 20.0, 2.0]).astype(np.float32)])
+    monkeypatch.setenv(kernels.THREADS_ENV, "1")
+    expected = removed_by_cleaned_map(gt, out, 0.05)
     assert 0 < expected.sum() < len(gt)
-    np.testing.assert_array_equal(removed_by_cleaned_map(gt, out, 0.05, output_cells=many), expected)
+    monkeypatch.setenv(kernels.THREADS_ENV, threads)
+    np.testing.assert_array_equal(removed_by_cleaned_map(gt, out, 0.05), expected)
 
 
-def test_an_index_without_its_points_serves_only_as_the_other_cloud():
-    gt = np.zeros((4, 3), np.float32)
-    with pytest.raises(ValueError, match="without its points"):
-        removed_by_cleaned_map(gt, gt, 0.05, gt_cells=transfer_cell_index(gt, 0.05, per_point=False))
+def test_a_bad_thread_count_or_a_missing_kernel_library_is_a_clear_error(monkeypatch, tmp_path):
+    from dynbench.harness import kernels
 
-
-@pytest.mark.parametrize("cell_m", [0.577, 0.1, 3.0])
-def test_the_dense_cube_bitmap_answers_as_the_sorted_keys(cell_m, monkeypatch):
-    """A small grid keeps its cubes as a bitmap too; the lookup must agree with the key search,
-    on points inside, on the grid's edges and outside it."""
-    import dynbench.harness.transfer as transfer
-
-    rng = np.random.default_rng(7)
-    cloud = (rng.random((3000, 3)) * [20, 10, 3]).astype(np.float32)
-    others = np.vstack([(rng.random((5000, 3)) * [24, 14, 5] - 2).astype(np.float32), cloud[:50],
-                        cloud.min(axis=0)[None], cloud.max(axis=0)[None]])
-    dense = transfer.CellIndex(cloud, cell_m, per_point=False)
-    monkeypatch.setattr(transfer, "_DENSE_CUBES", 0)
-    keyed = transfer.CellIndex(cloud, cell_m, per_point=False)
-    assert dense._dense is not None and keyed._dense is None
-    got, expected = dense.shared_by(others), keyed.shared_by(others)
-    np.testing.assert_array_equal(got, expected)
-    assert expected[-52:-2].all() and 0 < expected[:5000].sum() < 5000  # the cloud's own points share
+    gt = np.zeros((2, 3), np.float32)
+    monkeypatch.setenv(kernels.THREADS_ENV, "many")
+    with pytest.raises(ValueError, match=f"{kernels.THREADS_ENV}='many'"):
+        removed_by_cleaned_map(gt, gt, 0.05)
+    monkeypatch.delenv(kernels.THREADS_ENV)
+    with pytest.raises(ValueError, match=r"\(N, 3\) array"):
+        kernels.removed_by_cleaned_map(np.zeros((2, 2), np.float32), gt, np.float32(0.05))
+    kernels._library.cache_clear()
+    monkeypatch.setenv(kernels.LIBRARY_ENV, str(tmp_path / "missing.so"))
+    try:
+        with pytest.raises(RuntimeError, match="missing.so: cannot load dynbench's compiled kernels"):
+            removed_by_cleaned_map(gt, gt, 0.05)
+    finally:
+        monkeypatch.delenv(kernels.LIBRARY_ENV)
+        kernels._library.cache_clear()
 
 
 @pytest.mark.parametrize("seed", range(3))
-def test_the_pair_search_in_small_pieces_matches_brute_force(seed, monkeypatch):
-    """Undecided points processed a few at a time, on clouds dense enough that the candidate
-    cells hold many points and many queries sit within reach of a cell face."""
-    import dynbench.harness.transfer as transfer
-
-    monkeypatch.setattr(transfer, "_PAIR_CHUNK", 7)
+def test_dense_clouds_with_many_points_per_cell_match_brute_force(seed):
+    """Clouds dense enough that the cells hold many points and many queries sit within reach of a
+    cell face."""
     rng = np.random.default_rng(seed)
     gt = (rng.random((900, 3)) * 0.6).astype(np.float32)
     out = (gt[rng.random(900) < 0.5] + (unit_vectors(rng, 1)[0] * 0.05).astype(np.float32))

@@ -86,27 +86,15 @@ def output_resolution(output_xyz: np.ndarray, sample: int) -> float:
 
 def share_of_ground_truth_points(inputs: EvalInputs, output_xyz: np.ndarray, sample: int) -> float:
     """The share of an evenly strided sample of output points that are ground-truth points
-    exactly (all three float32 coordinates equal): 1 for a method that keeps raw points."""
+    exactly (at float32 distance 0 from one: all three coordinates equal, up to differences whose
+    square underflows, < 1e-22 m): 1 for a method that keeps raw points."""
     if len(output_xyz) == 0 or len(inputs.gt_xyz) == 0:
         return 0.0
-    from dynbench.harness.transfer import _cell_keys
+    from dynbench.harness.transfer import removed_by_cleaned_map
 
     rows = np.unique(np.linspace(0, len(output_xyz) - 1, min(sample, len(output_xyz))).round().astype(np.int64))
     points = np.take(output_xyz, rows, axis=0)
-    cells = inputs.gt_cells()
-    if not cells.usable:
-        return 0.0
-    inside = np.ones(len(points), dtype=bool)
-    keys = _cell_keys(points, cells.origin, cells.cell_m, inside)
-    # An equal point has the same cube: compare with the ground-truth points of that cube only.
-    lo = np.searchsorted(cells.sorted_keys, keys, "left")
-    hi = np.where(inside, np.searchsorted(cells.sorted_keys, keys, "right"), lo)
-    counts = hi - lo
-    owner = np.repeat(np.arange(len(points)), counts)
-    within = np.arange(int(counts.sum())) - np.repeat(np.cumsum(counts) - counts, counts)
-    candidates = cells.order[np.repeat(lo, counts) + within]
-    equal = np.all(np.take(inputs.gt_xyz, candidates, axis=0) == np.take(points, owner, axis=0), axis=1)
-    return float(np.count_nonzero(np.bincount(owner[equal], minlength=len(points)))) / len(points)
+    return float(np.count_nonzero(~removed_by_cleaned_map(points, inputs.gt_xyz, 0.0))) / len(points)
 
 
 def evaluate_resolution_loss(inputs: EvalInputs, transfer_distance_m: float, resolution_m: float | None,

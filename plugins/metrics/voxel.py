@@ -109,49 +109,15 @@ class VoxelGrid:
         return (columns[0] << (self.bits[1] + self.bits[2])) | (columns[1] << self.bits[2]) | columns[2]
 
 
-def _segment_starts(sorted_keys: np.ndarray) -> np.ndarray:
-    first = np.ones(len(sorted_keys), dtype=bool)
-    np.not_equal(sorted_keys[1:], sorted_keys[:-1], out=first[1:])
-    return np.flatnonzero(first)
-
-
 def _centroids_and_labels(xyz: np.ndarray, labels: np.ndarray, rows: np.ndarray,
                           starts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Per run ``rows[starts[j]: starts[j + 1]]`` of ground-truth rows (a voxel): the float64
-    mean of its points rounded to float32 (PCL writes float32 centroids), and the label of the
-    point nearest to it (squared float64 distance of the float32 values; the first on a tie)."""
-    counts = np.diff(np.append(starts, len(rows)))
-    centroids = np.empty((len(starts), 3), dtype=np.float32)
-    points = np.take(xyz, rows, axis=0)  # one pass in voxel order; everything after reads it in sequence
-    point_labels = labels[rows]
-    voxel_labels = point_labels[starts]
-    single = counts == 1  # a lone point is its own centroid and label: most voxels of a sparse map
-    centroids[single] = np.take(points, starts[single], axis=0)
-    multi = np.flatnonzero(~single)
-    if len(multi) == 0:
-        return centroids, voxel_labels
-    multi_counts = counts[multi]
-    positions = np.repeat(starts[multi] - np.concatenate([[0], np.cumsum(multi_counts)[:-1]]), multi_counts)
-    positions += np.arange(len(positions))
-    sub_points = np.take(points, positions, axis=0)
-    sub_labels = point_labels[positions]
-    del points, point_labels
-    sub_starts = np.concatenate([[0], np.cumsum(multi_counts)[:-1]])
-    d2 = np.zeros(len(sub_points), dtype=np.float64)
-    for axis in range(3):
-        column = sub_points[:, axis].astype(np.float64)
-        mean = (np.add.reduceat(column, sub_starts) / multi_counts).astype(np.float32)
-        centroids[multi, axis] = mean
-        column -= np.repeat(mean.astype(np.float64), multi_counts)
-        d2 += column * column
-    nearest = np.minimum.reduceat(d2, sub_starts)
-    candidates = np.where(d2 == np.repeat(nearest, multi_counts), np.arange(len(d2)), len(d2))
-    voxel_labels[multi] = sub_labels[np.minimum.reduceat(candidates, sub_starts)]
-    return centroids, voxel_labels
+    """Per run ``rows[starts[j]: starts[j + 1]]`` of ground-truth rows (a voxel): the mean of its
+    points (summed in float64 in run order) rounded to float32 (PCL writes float32 centroids), and
+    the label of the point nearest to it (squared float64 distance of the float32 values; the
+    first on a tie). Compiled: ``harness/kernels/voxel_grid.cpp``."""
+    from dynbench.harness import kernels
 
-
-def _index_dtype(n: int):
-    return np.int32 if n < 2**31 else np.int64
+    return kernels.centroids_and_labels(xyz, labels, rows, starts)
 
 
 def pcl_voxel_grid(xyz: np.ndarray, labels: np.ndarray, voxel_m: float) -> VoxelGrid:
@@ -168,32 +134,11 @@ def pcl_voxel_grid(xyz: np.ndarray, labels: np.ndarray, voxel_m: float) -> Voxel
     bits = tuple(max(1, (d - 1).bit_length()) for d in dims)
     if sum(bits) > 63:
         raise ValueError("the cloud spans more voxels than one int64 key holds")
-    row_bits = max(1, int(n).bit_length())
-    composite = sum(bits) + row_bits <= 63
-    keys = np.zeros(n, dtype=np.int64)
-    index = np.empty(n, dtype=np.int64)
-    product = np.empty(n, dtype=np.float32)
-    shifts = (bits[1] + bits[2], bits[2], 0)
-    for axis in range(3):
-        _pcl_axis(xyz[:, axis], voxel_m, product, index)
-        index -= low[axis]
-        index <<= shifts[axis] + (row_bits if composite else 0)
-        keys |= index
-    del index, product
-    if composite:
-        # One sort of (key, row) packed together: several times faster than a stable argsort.
-        keys |= np.arange(n, dtype=np.int64)
-        keys.sort()
-        order = (keys & ((1 << row_bits) - 1)).astype(_index_dtype(n))
-        keys >>= row_bits
-    else:
-        order = np.argsort(keys, kind="stable").astype(_index_dtype(n))
-        keys = keys[order]
-    starts = _segment_starts(keys).astype(_index_dtype(n))
-    voxel_keys = keys[starts]
-    del keys
-    counts = np.diff(np.append(starts, n)).astype(_index_dtype(n))
-    centroids, voxel_labels = _centroids_and_labels(xyz, labels, order, starts)
+    from dynbench.harness import kernels
+
+    order, starts, voxel_keys, centroids, voxel_labels = kernels.pcl_voxel_grid(
+        xyz, labels, np.float32(voxel_m), np.array(low, np.int64), bits)
+    counts = np.diff(np.append(starts, n)).astype(np.int32)
     dims_t = (dims[0], dims[1], dims[2])
     cells = dims[0] * dims[1] * dims[2]
     if cells > _RANK_CELLS:

@@ -1,0 +1,126 @@
+#include "voxel_grid.hpp"
+
+#include <cmath>
+#include <limits>
+#include <stdexcept>
+
+#include "sorting.hpp"
+
+namespace dynbench::kernels {
+namespace {
+
+// A point as the sort carries it, with everything the centroids need, so that they are computed
+// from memory read in order.
+template <class Key>
+struct VoxelRecord {
+  Key key;
+  std::int32_t row;
+  float xyz[3];
+  std::uint8_t label;
+};
+
+// The mean of a voxel's points (float64 sum in the given order, / count, to float32) and the label
+// of the point nearest to it (float64 squared distance, x + y then + z; the first on a tie).
+// `point(j)` gives the j-th point's coordinates, `label(j)` its label.
+template <class Point, class Label>
+void centroid_and_label(std::size_t count, Point point, Label label, float* centroid, std::uint8_t* out_label) {
+  double sum[3] = {0.0, 0.0, 0.0};
+  for (std::size_t j = 0; j < count; ++j) {
+    const float* p = point(j);
+    for (int axis = 0; axis < 3; ++axis) sum[axis] += double(p[axis]);
+  }
+  for (int axis = 0; axis < 3; ++axis) centroid[axis] = static_cast<float>(sum[axis] / double(count));
+  double best = std::numeric_limits<double>::infinity();
+  std::size_t best_j = 0;
+  for (std::size_t j = 0; j < count; ++j) {
+    const float* p = point(j);
+    double d2 = 0.0;
+    for (int axis = 0; axis < 3; ++axis) {
+      const double d = double(p[axis]) - double(centroid[axis]);
+      d2 += d * d;
+    }
+    if (d2 < best) {
+      best = d2;
+      best_j = j;
+    }
+  }
+  *out_label = label(best_j);
+}
+
+template <class Key>
+PclVoxelGrid build(PointsView cloud, const std::uint8_t* labels, float voxel_m, const std::array<std::int64_t, 3>& low,
+                   const std::array<int, 3>& bits, unsigned threads) {
+  const float inverse = 1.0f / voxel_m;
+  const std::array<int, 3> shift = {bits[1] + bits[2], bits[2], 0};
+  Buffer<VoxelRecord<Key>> records(cloud.size);
+  parallel_for(cloud.size, threads, [&](std::size_t begin, std::size_t end) {
+    for (std::size_t i = begin; i < end; ++i) {
+      VoxelRecord<Key>& record = records[i];
+      Key key = 0;
+      for (int axis = 0; axis < 3; ++axis) {
+        const float value = cloud.xyz[3 * i + axis];
+        const float product = value * inverse;
+        const auto index = static_cast<std::int64_t>(std::floor(product)) - low[axis];
+        key |= static_cast<Key>(index) << shift[axis];
+        record.xyz[axis] = value;
+      }
+      record.key = key;
+      record.row = static_cast<std::int32_t>(i);
+      record.label = labels[i];
+    }
+  });
+  radix_sort(records, bits[0] + bits[1] + bits[2], threads);
+
+  PclVoxelGrid grid;
+  grid.order.resize(cloud.size);
+  grid.starts.reserve(cloud.size);  // untouched capacity costs address space, not memory
+  grid.keys.reserve(cloud.size);
+  for (std::size_t i = 0; i < records.size(); ++i) {
+    grid.order[i] = records[i].row;
+    if (i == 0 || records[i].key != records[i - 1].key) {
+      grid.starts.push_back(static_cast<std::int32_t>(i));
+      grid.keys.push_back(static_cast<std::int64_t>(records[i].key));
+    }
+  }
+  const std::size_t voxels = grid.starts.size();
+  grid.centroids.resize(3 * voxels);
+  grid.labels.resize(voxels);
+  parallel_for(voxels, threads, [&](std::size_t begin, std::size_t end) {
+    for (std::size_t v = begin; v < end; ++v) {
+      const std::size_t first = std::size_t(grid.starts[v]);
+      const std::size_t last = v + 1 < voxels ? std::size_t(grid.starts[v + 1]) : records.size();
+      centroid_and_label(
+          last - first, [&](std::size_t j) { return records[first + j].xyz; },
+          [&](std::size_t j) { return records[first + j].label; }, &grid.centroids[3 * v], &grid.labels[v]);
+    }
+  });
+  return grid;
+}
+
+}  // namespace
+
+PclVoxelGrid pcl_voxel_grid(PointsView cloud, const std::uint8_t* labels, float voxel_m,
+                            const std::array<std::int64_t, 3>& low, const std::array<int, 3>& bits, unsigned threads) {
+  if (cloud.size > std::size_t{std::numeric_limits<std::int32_t>::max()}) {
+    throw std::length_error("more than 2^31 - 1 points in one cloud");
+  }
+  const int total = bits[0] + bits[1] + bits[2];
+  if (total > 63) throw std::invalid_argument("the cloud spans more voxels than one int64 key holds");
+  if (total <= 32) return build<std::uint32_t>(cloud, labels, voxel_m, low, bits, threads);
+  return build<std::uint64_t>(cloud, labels, voxel_m, low, bits, threads);
+}
+
+void centroids_and_labels(PointsView cloud, const std::uint8_t* labels, const std::int32_t* rows,
+                          const std::int64_t* starts, std::size_t runs, float* centroids, std::uint8_t* run_labels,
+                          unsigned threads) {
+  parallel_for(runs, threads, [&](std::size_t begin, std::size_t end) {
+    for (std::size_t v = begin; v < end; ++v) {
+      const std::int32_t* run = rows + starts[v];
+      centroid_and_label(
+          std::size_t(starts[v + 1] - starts[v]), [&](std::size_t j) { return cloud.xyz + 3 * std::size_t(run[j]); },
+          [&](std::size_t j) { return labels[run[j]]; }, centroids + 3 * v, run_labels + v);
+    }
+  });
+}
+
+}  // namespace dynbench::kernels

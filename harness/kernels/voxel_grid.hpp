@@ -1,0 +1,37 @@
+// The ground truth grouped by PCL VoxelGrid voxel, for ERASOR's voxel-wise protocol (voxel_prpr;
+// dynbench/plugins/metrics/voxel.py documents the rule).
+#pragma once
+
+#include <array>
+#include <cstddef>
+#include <cstdint>
+#include <vector>
+
+#include "transfer.hpp"
+
+namespace dynbench::kernels {
+
+// The cloud grouped by PCL voxel. PCL's voxel index along an axis is floor(p * (1 / leaf)), the
+// leaf, its inverse and the product in float32; less `low`, packed x, y, z with x highest, `bits`
+// bits each. Voxel v is the rows order[starts[v], starts[v + 1]) (ascending), its key keys[v]
+// (keys ascending), its centroid and label as centroids_and_labels makes them.
+struct PclVoxelGrid {
+  std::vector<std::int32_t> order;
+  std::vector<std::int32_t> starts;  // one per voxel (the end of the last is order.size())
+  std::vector<std::int64_t> keys;
+  std::vector<float> centroids;      // 3 per voxel
+  std::vector<std::uint8_t> labels;
+};
+
+PclVoxelGrid pcl_voxel_grid(PointsView cloud, const std::uint8_t* labels, float voxel_m,
+                            const std::array<std::int64_t, 3>& low, const std::array<int, 3>& bits, unsigned threads);
+
+// For each run rows[starts[v], starts[v + 1]) (starts[runs] = number of rows): the mean of its
+// points, summed in float64 in run order, divided by the count and rounded to float32; and the
+// label of its point nearest to that float32 mean (float64 squared distance, x + y then + z), the
+// first in run order on a tie.
+void centroids_and_labels(PointsView cloud, const std::uint8_t* labels, const std::int32_t* rows,
+                          const std::int64_t* starts, std::size_t runs, float* centroids, std::uint8_t* run_labels,
+                          unsigned threads);
+
+}  // namespace dynbench::kernels
