@@ -210,8 +210,6 @@ def test_strict_voxel_sparse_keys_agree_with_the_dense_bitmap(monkeypatch):
 
     gt, labels, kept = random_case(3, n=500, extent=40.0)
     dense = evaluate_strict_voxel(inputs_for(gt, labels, cleaned=gt[kept]), V)
-    monkeypatch.setattr(voxel, "_CHUNK", 7)  # pieces that split the clouds anywhere
-    assert evaluate_strict_voxel(inputs_for(gt, labels, cleaned=gt[kept]), V) == dense
     monkeypatch.setattr(voxel, "_DENSE_CELLS", 0)
     assert evaluate_strict_voxel(inputs_for(gt, labels, cleaned=gt[kept]), V) == dense
     assert counts_of(dense) == ref_strict(gt, labels, gt[kept])

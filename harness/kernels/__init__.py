@@ -21,7 +21,7 @@ LIBRARY_NAME = "libdynbench_kernels.so"
 LIBRARY_ENV = "DYNBENCH_KERNELS_LIBRARY"
 #: Threads the kernels use; by default every CPU this process may run on.
 THREADS_ENV = "DYNBENCH_KERNEL_THREADS"
-_ABI_VERSION = 3
+_ABI_VERSION = 4
 
 
 def library_path() -> Path:
@@ -68,6 +68,11 @@ def _library() -> ctypes.CDLL:
         ctypes.c_char_p, ctypes.c_size_t,
     ]
     lib.dynbench_centroids_and_labels.restype = ctypes.c_int
+    lib.dynbench_mark_freedom_voxels.argtypes = [
+        points, ctypes.c_size_t, ctypes.c_double, int64s, int64s, ctypes.c_void_p, ctypes.c_int, uint8s,
+        ctypes.c_char_p, ctypes.c_size_t,
+    ]
+    lib.dynbench_mark_freedom_voxels.restype = ctypes.c_int
     return lib
 
 
@@ -138,3 +143,19 @@ def centroids_and_labels(xyz: np.ndarray, labels: np.ndarray, rows: np.ndarray, 
     _call("dynbench_centroids_and_labels", cloud, len(cloud), np.ascontiguousarray(labels, np.uint8), rows,
           bounds, len(starts), kernel_threads(), centroids, run_labels)
     return centroids, run_labels
+
+
+def mark_freedom_voxels(xyz: np.ndarray, voxel_m: float, low: np.ndarray, dims: np.ndarray, occupied: np.ndarray,
+                        labels: np.ndarray | None = None, want_dynamic: bool = False) -> None:
+    """Set ``occupied[cell]`` (a bool per cell of the box ``low``, ``dims``) for the points in the
+    box (with ``labels``: only the static ones, or the dynamic ones for ``want_dynamic``), by
+    FreeDOM's voxel index; see ``harness/kernels/voxel_grid.hpp``."""
+    cloud = _points(xyz)
+    if occupied.dtype != np.bool_ or not occupied.flags["C_CONTIGUOUS"] or occupied.size != int(np.prod(dims)):
+        raise ValueError("occupied must be a contiguous bool array with one entry per cell")
+    label_array = None if labels is None else np.ascontiguousarray(labels, np.uint8)
+    if label_array is not None and len(label_array) != len(cloud):
+        raise ValueError(f"{len(label_array)} labels for {len(cloud)} points")
+    _call("dynbench_mark_freedom_voxels", cloud, len(cloud), 1.0 / float(voxel_m), np.ascontiguousarray(low, np.int64),
+          np.ascontiguousarray(dims, np.int64), None if label_array is None else label_array.ctypes.data,
+          int(want_dynamic), occupied.view(np.uint8))

@@ -24,7 +24,7 @@ int fail(const char* message, char* error, std::size_t error_size) {
 
 extern "C" {
 
-__attribute__((visibility("default"))) int dynbench_kernels_abi_version() { return 3; }
+__attribute__((visibility("default"))) int dynbench_kernels_abi_version() { return 4; }
 
 __attribute__((visibility("default"))) int dynbench_removed_by_cleaned_map(
     const float* gt_xyz, std::size_t gt_size, const float* output_xyz, std::size_t output_size, float threshold,
@@ -80,6 +80,20 @@ __attribute__((visibility("default"))) int dynbench_centroids_and_labels(
     return fail(err.what(), error, error_size);
   } catch (...) {
     return fail("unknown error in dynbench_centroids_and_labels", error, error_size);
+  }
+}
+
+__attribute__((visibility("default"))) int dynbench_mark_freedom_voxels(
+    const float* xyz, std::size_t size, double inverse_voxel, const std::int64_t* low, const std::int64_t* dims,
+    const std::uint8_t* labels, int want_dynamic, std::uint8_t* occupied, char* error, std::size_t error_size) {
+  try {
+    dynbench::kernels::mark_freedom_voxels({xyz, size}, inverse_voxel, {low[0], low[1], low[2]},
+                                           {dims[0], dims[1], dims[2]}, labels, want_dynamic != 0, occupied);
+    return 0;
+  } catch (const std::exception& err) {
+    return fail(err.what(), error, error_size);
+  } catch (...) {
+    return fail("unknown error in dynbench_mark_freedom_voxels", error, error_size);
   }
 }
 

@@ -123,4 +123,25 @@ void centroids_and_labels(PointsView cloud, const std::uint8_t* labels, const st
   });
 }
 
+void mark_freedom_voxels(PointsView cloud, double inverse_voxel, const std::array<std::int64_t, 3>& low,
+                         const std::array<std::int64_t, 3>& dims, const std::uint8_t* labels, bool want_dynamic,
+                         std::uint8_t* occupied) {
+  // One thread: the marks of different points may fall on the same byte.
+  for (std::size_t i = 0; i < cloud.size; ++i) {
+    if (labels != nullptr && (labels[i] != 0) != want_dynamic) continue;
+    std::int64_t cell = 0;
+    bool inside = true;
+    for (int axis = 0; axis < 3; ++axis) {
+      const double scaled = std::floor(double(cloud.xyz[3 * i + axis]) * inverse_voxel);
+      // Compared as doubles first: a NaN or a far point never reaches the integer conversion.
+      if (!(scaled >= double(low[axis]) && scaled < double(low[axis] + dims[axis]))) {
+        inside = false;
+        break;
+      }
+      cell = cell * dims[axis] + (static_cast<std::int64_t>(scaled) - low[axis]);
+    }
+    if (inside) occupied[cell] = 1;
+  }
+}
+
 }  // namespace dynbench::kernels

@@ -34,4 +34,12 @@ void centroids_and_labels(PointsView cloud, const std::uint8_t* labels, const st
                           const std::int64_t* starts, std::size_t runs, float* centroids, std::uint8_t* run_labels,
                           unsigned threads);
 
+// FreeDOM's voxel index along an axis, floor(double(p) * inverse_voxel) (inverse_voxel = 1.0 /
+// voxel, in float64), less `low`; for each point with one inside the box of `dims` cells (and, with
+// `labels`, whose label is 0 for `want_dynamic` false, nonzero for true), sets occupied[cell] = 1,
+// cell = (x * dims[1] + y) * dims[2] + z.
+void mark_freedom_voxels(PointsView cloud, double inverse_voxel, const std::array<std::int64_t, 3>& low,
+                         const std::array<std::int64_t, 3>& dims, const std::uint8_t* labels, bool want_dynamic,
+                         std::uint8_t* occupied);
+
 }  // namespace dynbench::kernels

@@ -28,8 +28,6 @@ from dynbench.harness.evaluation import EvalInputs
 _AXIS_BITS = 21
 #: Grids of at most this many cells are kept as dense bitmaps (128 MiB of bools), else sorted keys.
 _DENSE_CELLS = 1 << 27
-#: Points per piece where a pass over a whole cloud would otherwise need (N,) temporaries.
-_CHUNK = 1 << 21
 #: Boxes of at most this many cells get the voxel-number lookup (a bit per cell: 128 MiB at most).
 _RANK_CELLS = 1 << 30
 #: Distances within this of the match radius are decided again by the documented float64 formula,
@@ -381,13 +379,12 @@ def strict_voxel_sets(xyz: np.ndarray, labels: np.ndarray, voxel_m: float) -> Vo
         raise ValueError("the ground truth spans more voxels than the packed keys hold (2^21 per axis)")
     empty = VoxelSets(low, dims, np.zeros(0), np.zeros(0), dense)
     if dense:
+        from dynbench.harness import kernels
+
         static = np.zeros(int(np.prod(dims)), dtype=bool)
         dynamic = np.zeros(int(np.prod(dims)), dtype=bool)
-        for lo in range(0, len(xyz), _CHUNK):  # in pieces: the temporaries stay small
-            flat = empty.flat(xyz[lo: lo + _CHUNK], voxel_m)
-            is_static = labels[lo: lo + _CHUNK] == 0
-            static[flat[is_static]] = True
-            dynamic[flat[~is_static]] = True
+        kernels.mark_freedom_voxels(xyz, voxel_m, low, dims, static, labels, want_dynamic=False)
+        kernels.mark_freedom_voxels(xyz, voxel_m, low, dims, dynamic, labels, want_dynamic=True)
         dynamic &= ~static
     else:
         flat = empty.flat(xyz, voxel_m)
@@ -402,9 +399,10 @@ def evaluate_strict_voxel(inputs: EvalInputs, voxel_m: float) -> dict[str, Any]:
                          lambda: strict_voxel_sets(inputs.gt_xyz, inputs.gt_labels, voxel_m))
     points = inputs.output_points()
     if sets.dense:
+        from dynbench.harness import kernels
+
         occupied = np.zeros(len(sets.static), dtype=bool)
-        for lo in range(0, len(points), _CHUNK):
-            occupied[sets.flat(points[lo: lo + _CHUNK], voxel_m)] = True
+        kernels.mark_freedom_voxels(points, voxel_m, sets.low, sets.dims, occupied)
         static_total, dynamic_total = int(np.count_nonzero(sets.static)), int(np.count_nonzero(sets.dynamic))
         static_preserved = int(np.count_nonzero(occupied & sets.static))
         dynamic_preserved = int(np.count_nonzero(occupied & sets.dynamic))
