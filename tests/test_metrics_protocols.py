@@ -129,15 +129,21 @@ def test_voxel_prpr_radius_beyond_a_voxel_uses_the_tree_and_agrees(seed):
     assert counts_of(result) == ref_voxel_prpr(gt, labels, kept, match=0.27)
 
 
-def test_voxel_prpr_without_the_rank_lookup_and_in_small_chunks(monkeypatch):
-    import dynbench.plugins.metrics.voxel as voxel
+def test_voxel_prpr_does_not_depend_on_the_kernel_thread_count(monkeypatch):
+    """Over 65536 voxels, so the compiled match splits them between threads."""
+    from dynbench.harness import kernels
 
-    gt, labels, kept = random_case(5, n=400, extent=2.0)
-    reference = ref_voxel_prpr(gt, labels, kept)
-    monkeypatch.setattr(voxel, "_MATCH_CHUNK", 5)
-    assert counts_of(evaluate_voxel_prpr(inputs_for(gt, labels, labels=~kept), V, R, 0.05)) == reference
-    monkeypatch.setattr(voxel, "_RANK_CELLS", 0)  # the sorted-key search instead
-    assert counts_of(evaluate_voxel_prpr(inputs_for(gt, labels, labels=~kept), V, R, 0.05)) == reference
+    rng = np.random.default_rng(12)
+    gt = (rng.random((300_000, 3)) * [60.0, 60.0, 2.0]).astype(np.float32)
+    labels = (rng.random(len(gt)) < 0.1).astype(np.uint8)
+    kept = rng.random(len(gt)) < 0.7
+    results = []
+    for threads in ("1", "2", "5"):
+        monkeypatch.setenv(kernels.THREADS_ENV, threads)
+        results.append(evaluate_voxel_prpr(inputs_for(gt, labels, labels=~kept), V, R, 0.05))
+    assert results[0]["static_voxels"] + results[0]["dynamic_voxels"] > 1 << 16
+    assert 0 < results[0]["static_preserved"] < results[0]["static_voxels"]
+    assert results[1] == results[0] and results[2] == results[0]
 
 
 def test_voxel_prpr_dense_voxels_and_a_cleaned_map():

@@ -21,7 +21,7 @@ LIBRARY_NAME = "libdynbench_kernels.so"
 LIBRARY_ENV = "DYNBENCH_KERNELS_LIBRARY"
 #: Threads the kernels use; by default every CPU this process may run on.
 THREADS_ENV = "DYNBENCH_KERNEL_THREADS"
-_ABI_VERSION = 4
+_ABI_VERSION = 5
 
 
 def library_path() -> Path:
@@ -73,6 +73,12 @@ def _library() -> ctypes.CDLL:
         ctypes.c_char_p, ctypes.c_size_t,
     ]
     lib.dynbench_mark_freedom_voxels.restype = ctypes.c_int
+    lib.dynbench_voxel_prpr_match.argtypes = [
+        points, ctypes.c_size_t, uint8s, int32s, int32s, int64s, points, uint8s, ctypes.c_size_t,
+        np.ctypeslib.ndpointer(np.intc, flags="C_CONTIGUOUS"), int64s, uint8s, ctypes.c_double, ctypes.c_uint,
+        int64s, ctypes.c_char_p, ctypes.c_size_t,
+    ]
+    lib.dynbench_voxel_prpr_match.restype = ctypes.c_int
     return lib
 
 
@@ -159,3 +165,21 @@ def mark_freedom_voxels(xyz: np.ndarray, voxel_m: float, low: np.ndarray, dims: 
     _call("dynbench_mark_freedom_voxels", cloud, len(cloud), 1.0 / float(voxel_m), np.ascontiguousarray(low, np.int64),
           np.ascontiguousarray(dims, np.int64), None if label_array is None else label_array.ctypes.data,
           int(want_dynamic), occupied.view(np.uint8))
+
+
+def voxel_prpr_match(xyz: np.ndarray, labels: np.ndarray, order: np.ndarray, starts: np.ndarray, keys: np.ndarray,
+                     centroids: np.ndarray, voxel_labels: np.ndarray, bits: tuple[int, int, int],
+                     dims: tuple[int, int, int], kept: np.ndarray, match_distance_m: float) -> tuple[int, int, int]:
+    """``(static_preserved, dynamic_preserved, estimate_voxels)`` of ERASOR's voxel-wise match on a
+    grid from :func:`pcl_voxel_grid`, for a match radius below the voxel; see
+    ``harness/kernels/voxel_grid.hpp``."""
+    cloud = _points(xyz)
+    if not (len(order) == len(kept) == len(labels) == len(cloud)) or not (len(starts) == len(keys) == len(voxel_labels) == len(centroids)):
+        raise ValueError("the grid, the labels and the kept flags must all be of this cloud")
+    counts = np.zeros(3, np.int64)
+    _call("dynbench_voxel_prpr_match", cloud, len(cloud), np.ascontiguousarray(labels, np.uint8),
+          np.ascontiguousarray(order, np.int32), np.ascontiguousarray(starts, np.int32),
+          np.ascontiguousarray(keys, np.int64), _points(centroids), np.ascontiguousarray(voxel_labels, np.uint8),
+          len(starts), np.ascontiguousarray(bits, np.intc), np.ascontiguousarray(dims, np.int64),
+          np.ascontiguousarray(kept, np.uint8), float(match_distance_m), kernel_threads(), counts)
+    return int(counts[0]), int(counts[1]), int(counts[2])

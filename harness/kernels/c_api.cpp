@@ -24,7 +24,7 @@ int fail(const char* message, char* error, std::size_t error_size) {
 
 extern "C" {
 
-__attribute__((visibility("default"))) int dynbench_kernels_abi_version() { return 4; }
+__attribute__((visibility("default"))) int dynbench_kernels_abi_version() { return 5; }
 
 __attribute__((visibility("default"))) int dynbench_removed_by_cleaned_map(
     const float* gt_xyz, std::size_t gt_size, const float* output_xyz, std::size_t output_size, float threshold,
@@ -80,6 +80,26 @@ __attribute__((visibility("default"))) int dynbench_centroids_and_labels(
     return fail(err.what(), error, error_size);
   } catch (...) {
     return fail("unknown error in dynbench_centroids_and_labels", error, error_size);
+  }
+}
+
+__attribute__((visibility("default"))) int dynbench_voxel_prpr_match(
+    const float* xyz, std::size_t size, const std::uint8_t* labels, const std::int32_t* order, const std::int32_t* starts,
+    const std::int64_t* keys, const float* centroids, const std::uint8_t* voxel_labels, std::size_t voxels,
+    const int* bits, const std::int64_t* dims, const std::uint8_t* kept, double match_distance, unsigned threads,
+    std::int64_t* counts, char* error, std::size_t error_size) {
+  try {
+    const dynbench::kernels::PclVoxelGridView grid{order, size, starts, keys, centroids, voxel_labels, voxels};
+    const auto result = dynbench::kernels::voxel_prpr_match({xyz, size}, labels, grid, {bits[0], bits[1], bits[2]},
+                                                            {dims[0], dims[1], dims[2]}, kept, match_distance, threads);
+    counts[0] = result.static_preserved;
+    counts[1] = result.dynamic_preserved;
+    counts[2] = result.estimate_voxels;
+    return 0;
+  } catch (const std::exception& err) {
+    return fail(err.what(), error, error_size);
+  } catch (...) {
+    return fail("unknown error in dynbench_voxel_prpr_match", error, error_size);
   }
 }
 

@@ -123,6 +123,98 @@ void centroids_and_labels(PointsView cloud, const std::uint8_t* labels, const st
   });
 }
 
+VoxelMatchCounts voxel_prpr_match(PointsView cloud, const std::uint8_t* labels, const PclVoxelGridView& grid,
+                                  const std::array<int, 3>& bits, const std::array<std::int64_t, 3>& dims,
+                                  const std::uint8_t* kept, double match_distance, unsigned threads) {
+  const std::size_t voxels = grid.voxels;
+  auto run_end = [&](std::size_t v) { return v + 1 < voxels ? std::size_t(grid.starts[v + 1]) : grid.points; };
+  // The estimate, voxel by voxel.
+  std::vector<std::uint8_t> untouched(voxels), present(voxels), estimate_labels(voxels);
+  std::vector<float> estimate(3 * voxels);
+  parallel_for(voxels, threads, [&](std::size_t begin, std::size_t end) {
+    std::vector<std::int32_t> kept_rows;
+    for (std::size_t v = begin; v < end; ++v) {
+      kept_rows.clear();
+      for (std::size_t j = std::size_t(grid.starts[v]); j < run_end(v); ++j) {
+        if (kept[grid.order[j]]) kept_rows.push_back(grid.order[j]);
+      }
+      untouched[v] = kept_rows.size() == run_end(v) - std::size_t(grid.starts[v]);
+      present[v] = !kept_rows.empty();
+      if (untouched[v]) {
+        std::copy(&grid.centroids[3 * v], &grid.centroids[3 * v] + 3, &estimate[3 * v]);
+        estimate_labels[v] = grid.labels[v];
+      } else if (present[v]) {
+        centroid_and_label(
+            kept_rows.size(), [&](std::size_t j) { return cloud.xyz + 3 * std::size_t(kept_rows[j]); },
+            [&](std::size_t j) { return labels[kept_rows[j]]; }, &estimate[3 * v], &estimate_labels[v]);
+      }
+    }
+  });
+
+  // The 27 neighbours of a voxel: the offset of each in packed keys, and its step per axis.
+  const std::array<int, 3> shift = {bits[1] + bits[2], bits[2], 0};
+  std::array<std::array<int, 3>, 27> steps{};
+  std::array<std::int64_t, 27> key_offset{};
+  for (int n = 0; n < 27; ++n) {
+    steps[n] = {n / 9 - 1, (n / 3) % 3 - 1, n % 3 - 1};
+    key_offset[n] = 0;
+    for (int axis = 0; axis < 3; ++axis) key_offset[n] += std::int64_t{steps[n][axis]} * (std::int64_t{1} << shift[axis]);
+  }
+  std::vector<std::uint8_t> preserved(voxels);
+  parallel_for(voxels, threads, [&](std::size_t begin, std::size_t end) {
+    // Voxels come in key order, so each neighbour's key grows with v: one forward cursor each.
+    std::array<std::size_t, 27> cursor{};
+    for (int n = 0; n < 27; ++n) {
+      cursor[n] = std::lower_bound(grid.keys, grid.keys + voxels, grid.keys[begin] + key_offset[n]) - grid.keys;
+    }
+    for (std::size_t v = begin; v < end; ++v) {
+      const std::int64_t key = grid.keys[v];
+      std::int64_t index[3];
+      for (int axis = 0; axis < 3; ++axis) index[axis] = (key >> shift[axis]) & ((std::int64_t{1} << bits[axis]) - 1);
+      if (untouched[v]) {
+        preserved[v] = 1;
+        continue;
+      }
+      double best = std::numeric_limits<double>::infinity();
+      std::size_t partner = voxels;
+      for (int n = 0; n < 27; ++n) {
+        bool inside = true;
+        for (int axis = 0; axis < 3; ++axis) {
+          const std::int64_t moved = index[axis] + steps[n][axis];
+          inside = inside && moved >= 0 && moved < dims[axis];
+        }
+        if (!inside) continue;
+        const std::int64_t wanted = key + key_offset[n];
+        std::size_t& u = cursor[n];
+        while (u < voxels && grid.keys[u] < wanted) ++u;
+        if (u == voxels || grid.keys[u] != wanted || !present[u]) continue;
+        double d2 = 0.0;
+        for (int axis = 0; axis < 3; ++axis) {
+          const double d = double(grid.centroids[3 * v + axis]) - double(estimate[3 * u + axis]);
+          d2 += d * d;
+        }
+        const double distance = std::sqrt(d2);
+        if (distance < best || (distance == best && u < partner)) {
+          best = distance;
+          partner = u;
+        }
+      }
+      preserved[v] = partner < voxels && best < match_distance && estimate_labels[partner] == grid.labels[v];
+    }
+  });
+  VoxelMatchCounts counts;
+  for (std::size_t v = 0; v < voxels; ++v) {
+    counts.estimate_voxels += present[v];
+    if (!preserved[v]) continue;
+    if (grid.labels[v] == 1) {
+      ++counts.dynamic_preserved;
+    } else {
+      ++counts.static_preserved;
+    }
+  }
+  return counts;
+}
+
 void mark_freedom_voxels(PointsView cloud, double inverse_voxel, const std::array<std::int64_t, 3>& low,
                          const std::array<std::int64_t, 3>& dims, const std::uint8_t* labels, bool want_dynamic,
                          std::uint8_t* occupied) {

@@ -28,8 +28,6 @@ from dynbench.harness.evaluation import EvalInputs
 _AXIS_BITS = 21
 #: Grids of at most this many cells are kept as dense bitmaps (128 MiB of bools), else sorted keys.
 _DENSE_CELLS = 1 << 27
-#: Boxes of at most this many cells get the voxel-number lookup (a bit per cell: 128 MiB at most).
-_RANK_CELLS = 1 << 30
 #: Distances within this of the match radius are decided again by the documented float64 formula,
 #: so the k-d tree's own rounding never decides a point on the radius.
 _RADIUS_BAND_M = 1e-9
@@ -80,31 +78,11 @@ class VoxelGrid:
     centroids: np.ndarray  # (V, 3) float32
     labels: np.ndarray  # (V,) uint8
     dims: tuple[int, int, int] = (0, 0, 0)
-    #: For a box of at most ``_RANK_CELLS`` cells: one bit per cell (occupied) packed in words, and
-    #: the occupied cells before each word, so a cell's voxel number is a lookup, not a search.
-    rank_words: np.ndarray | None = None
-    rank_before: np.ndarray | None = None
-
-    def find(self, columns: list[np.ndarray]) -> np.ndarray:
-        """The voxel number of each cell given by its axis indices (in range), -1 where unoccupied."""
-        if self.rank_words is not None:
-            cell = (columns[0] * self.dims[1] + columns[1]) * self.dims[2] + columns[2]
-            word = cell >> 6
-            below = (np.uint64(1) << (cell & 63).astype(np.uint64)) - np.uint64(1)
-            bits = self.rank_words[word]
-            occupied = (bits >> (cell & 63).astype(np.uint64)) & np.uint64(1)
-            rank = self.rank_before[word] + np.bitwise_count(bits & below).astype(np.int64)
-            return np.where(occupied.astype(bool), rank, -1)
-        wanted = self.pack(columns)
-        found = np.minimum(np.searchsorted(self.keys, wanted), len(self.keys) - 1)
-        return np.where(self.keys[found] == wanted, found, -1)
 
     def axis_indices(self, keys: np.ndarray) -> list[np.ndarray]:
         shifts = (self.bits[1] + self.bits[2], self.bits[2], 0)
         return [(keys >> shifts[a]) & ((1 << self.bits[a]) - 1) for a in range(3)]
 
-    def pack(self, columns: list[np.ndarray]) -> np.ndarray:
-        return (columns[0] << (self.bits[1] + self.bits[2])) | (columns[1] << self.bits[2]) | columns[2]
 
 
 def _centroids_and_labels(xyz: np.ndarray, labels: np.ndarray, rows: np.ndarray,
@@ -137,18 +115,7 @@ def pcl_voxel_grid(xyz: np.ndarray, labels: np.ndarray, voxel_m: float) -> Voxel
     order, starts, voxel_keys, centroids, voxel_labels = kernels.pcl_voxel_grid(
         xyz, labels, np.float32(voxel_m), np.array(low, np.int64), bits)
     counts = np.diff(np.append(starts, n)).astype(np.int32)
-    dims_t = (dims[0], dims[1], dims[2])
-    cells = dims[0] * dims[1] * dims[2]
-    if cells > _RANK_CELLS:
-        return VoxelGrid(order, starts, counts, voxel_keys, bits, centroids, voxel_labels, dims_t)
-    axes = VoxelGrid(order, starts, counts, voxel_keys, bits, centroids, voxel_labels, dims_t).axis_indices(voxel_keys)
-    occupied = np.zeros(-(-cells // 64) * 64, dtype=bool)
-    occupied[(axes[0] * dims[1] + axes[1]) * dims[2] + axes[2]] = True
-    del axes
-    words = np.packbits(occupied, bitorder="little").view(np.uint64)
-    del occupied
-    before = np.concatenate([[0], np.cumsum(np.bitwise_count(words), dtype=np.int64)[:-1]])
-    return VoxelGrid(order, starts, counts, voxel_keys, bits, centroids, voxel_labels, dims_t, words, before)
+    return VoxelGrid(order, starts, counts, voxel_keys, bits, centroids, voxel_labels, (dims[0], dims[1], dims[2]))
 
 
 # Row gathers use np.take(axis=0): numpy's fancy indexing of an (N, 3) array is 2-3x slower.
@@ -156,11 +123,6 @@ def _distances(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Row-wise Euclidean distance of float32 points, in float64, squares summed x, y, z."""
     diff = np.asarray(a, np.float64) - np.asarray(b, np.float64)
     return np.sqrt(diff[:, 0] * diff[:, 0] + diff[:, 1] * diff[:, 1] + diff[:, 2] * diff[:, 2])
-
-
-_NEIGHBOURS = np.array([(dx, dy, dz) for dx in (-1, 0, 1) for dy in (-1, 0, 1) for dz in (-1, 0, 1)], np.int64)
-#: Touched voxels matched at once (27 candidates each): bounds the temporaries to ~100 MB.
-_MATCH_CHUNK = 200_000
 
 
 @dataclass(frozen=True)
@@ -190,42 +152,6 @@ class Estimate:
         slot, is_changed = self._slots(voxels)
         out[is_changed] = self.labels[slot[is_changed]]
         return out
-
-
-def _nearest_in_neighbourhood(estimate: Estimate, voxels: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """For each voxel of ``voxels``, the distance to the nearest estimate centroid in its 27
-    neighbouring voxels and that voxel (the lowest on a tie; ``inf, -1`` when there is none).
-
-    Exact for any match radius below the voxel size: an estimate centroid lies in the closed cube
-    of its voxel, so one closer than a voxel is in a neighbouring voxel."""
-    grid, present = estimate.grid, estimate.present
-    distance = np.full(len(voxels), np.inf)
-    partner = np.full(len(voxels), -1, dtype=np.int64)
-    limits = grid.dims
-    for lo in range(0, len(voxels), _MATCH_CHUNK):
-        chunk = voxels[lo: lo + _MATCH_CHUNK]
-        axes = grid.axis_indices(grid.keys[chunk])
-        best_d = np.full(len(chunk), np.inf)
-        best_j = np.full(len(chunk), len(grid.keys), dtype=np.int64)
-        queries = np.take(grid.centroids, chunk, axis=0)
-        for offset in _NEIGHBOURS:
-            moved = [axes[a] + offset[a] for a in range(3)]
-            valid = np.ones(len(chunk), dtype=bool)
-            for a in range(3):
-                valid &= (moved[a] >= 0) & (moved[a] < limits[a])
-            rows = np.flatnonzero(valid)
-            found = grid.find([m[rows] for m in moved])
-            hit = found >= 0
-            hit[hit] = present[found[hit]]
-            rows, found = rows[hit], found[hit]
-            d = _distances(np.take(queries, rows, axis=0), estimate.centroids_of(found))
-            better = (d < best_d[rows]) | ((d == best_d[rows]) & (found < best_j[rows]))
-            best_d[rows[better]] = d[better]
-            best_j[rows[better]] = found[better]
-        has = np.isfinite(best_d)
-        distance[lo: lo + len(chunk)][has] = best_d[has]
-        partner[lo: lo + len(chunk)][has] = best_j[has]
-    return distance, partner
 
 
 def _nearest(targets: np.ndarray, queries: np.ndarray, reach: float) -> tuple[np.ndarray, np.ndarray]:
@@ -275,6 +201,31 @@ def evaluate_voxel_prpr(inputs: EvalInputs, voxel_m: float, match_distance_m: fl
     gt_dynamic_voxel = grid.labels == 1
     static_total = int(np.count_nonzero(~gt_dynamic_voxel))
     dynamic_total = len(grid.labels) - static_total
+    if match_distance_m < voxel_m:
+        # A nearer estimate centroid than a voxel lies in one of the 27 voxels around (it is in the
+        # closed cube of its own): the compiled neighbourhood match.
+        from dynbench.harness import kernels
+
+        static_preserved, dynamic_preserved, estimate_voxels = kernels.voxel_prpr_match(
+            inputs.gt_xyz, gt_labels, grid.order, grid.starts, grid.keys, grid.centroids, grid.labels, grid.bits,
+            grid.dims, inputs.kept(transfer_distance_m), match_distance_m)
+    else:
+        static_preserved, dynamic_preserved, estimate_voxels = _match_by_tree(
+            inputs, grid, match_distance_m, transfer_distance_m)
+    return {
+        **percent_scores(static_preserved, static_total, dynamic_preserved, dynamic_total),
+        "static_voxels": static_total,
+        "dynamic_voxels": dynamic_total,
+        "static_preserved": static_preserved,
+        "dynamic_preserved": dynamic_preserved,
+        "estimate_voxels": estimate_voxels,
+    }
+
+
+def _match_by_tree(inputs: EvalInputs, grid: VoxelGrid, match_distance_m: float,
+                   transfer_distance_m: float) -> tuple[int, int, int]:
+    """The same match as the compiled one, for a match radius of a voxel or more (a k-d tree)."""
+    gt_labels = inputs.gt_labels
     kept_sorted = inputs.kept(transfer_distance_m)[grid.order]
     kept_counts = np.add.reduceat(kept_sorted, grid.starts, dtype=np.int64) if len(grid.starts) else np.zeros(0, np.int64)
     untouched = kept_counts == grid.counts
@@ -295,25 +246,15 @@ def evaluate_voxel_prpr(inputs: EvalInputs, voxel_m: float, match_distance_m: fl
     # Untouched voxels match themselves at distance 0; the rest look for their nearest estimate.
     same_class = untouched.copy()
     pending = np.flatnonzero(~untouched)
-    if match_distance_m < voxel_m:
-        distance, partner = _nearest_in_neighbourhood(estimate, pending)
-    else:
-        est_index = np.flatnonzero(present)
-        distance, nearest = _nearest(estimate.centroids_of(est_index), np.take(grid.centroids, pending, axis=0),
-                                     match_distance_m + 1e-6)
-        partner = np.where(nearest >= 0, est_index[np.maximum(nearest, 0)], -1)
+    est_index = np.flatnonzero(present)
+    distance, nearest = _nearest(estimate.centroids_of(est_index), np.take(grid.centroids, pending, axis=0),
+                                 match_distance_m + 1e-6)
+    partner = np.where(nearest >= 0, est_index[np.maximum(nearest, 0)], -1)
     matched = distance < match_distance_m
     same_class[pending[matched]] = estimate.labels_of(partner[matched]) == grid.labels[pending[matched]]
-    static_preserved = int(np.count_nonzero(same_class & ~gt_dynamic_voxel))
-    dynamic_preserved = int(np.count_nonzero(same_class & gt_dynamic_voxel))
-    return {
-        **percent_scores(static_preserved, static_total, dynamic_preserved, dynamic_total),
-        "static_voxels": static_total,
-        "dynamic_voxels": dynamic_total,
-        "static_preserved": static_preserved,
-        "dynamic_preserved": dynamic_preserved,
-        "estimate_voxels": int(np.count_nonzero(present)),
-    }
+    gt_dynamic_voxel = grid.labels == 1
+    return (int(np.count_nonzero(same_class & ~gt_dynamic_voxel)), int(np.count_nonzero(same_class & gt_dynamic_voxel)),
+            int(np.count_nonzero(present)))
 
 
 # -- FreeDOM's strict voxel sets ---------------------------------------------------------------------
