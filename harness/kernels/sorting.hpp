@@ -86,14 +86,15 @@ struct DefaultInitAllocator : std::allocator<T> {
 template <class T>
 using Buffer = std::vector<T, DefaultInitAllocator<T>>;
 
-// Stable LSD radix sort of records (each with a `key` member) by the low `bits` bits of the key, 8 bits a pass, on `threads` threads:
+// Stable LSD radix sort of records (each with a `key` member) by the low `bits` bits of the key,
+// 11 bits a pass, on `threads` threads:
 // each thread counts and scatters its own contiguous part of the input, parts in order, so the
 // result is the same on any thread count.
 template <class Record>
-void radix_sort(Buffer<Record>& records, int bits, unsigned threads) {
+void radix_sort(Buffer<Record>& records, Buffer<Record>& scratch, int bits, unsigned threads) {
   const std::size_t n = records.size();
-  Buffer<Record> scratch(n);
-  constexpr int kDigitBits = 8;
+  scratch.resize(n);
+  constexpr int kDigitBits = 11;
   constexpr std::size_t kBuckets = std::size_t{1} << kDigitBits;
   const unsigned parts = static_cast<unsigned>(std::max<std::size_t>(1, std::min<std::size_t>(threads, n >> 16)));
   std::vector<std::array<std::size_t, kBuckets>> offsets(parts);
@@ -128,6 +129,27 @@ void radix_sort(Buffer<Record>& records, int bits, unsigned threads) {
     });
     records.swap(scratch);
   }
+}
+
+template <class Record>
+void radix_sort(Buffer<Record>& records, int bits, unsigned threads) {
+  Buffer<Record> scratch;
+  radix_sort(records, scratch, bits, threads);
+}
+
+// The first position at or after `from` in the ascending keys[0, n) whose key is not below `target`:
+// a galloping search, so a cursor that walks forward pays for the distance it moves, logarithmically.
+template <class Key, class Target>
+std::size_t advance_to(const Key* keys, std::size_t n, std::size_t from, Target target) {
+  if (from >= n || !(keys[from] < target)) return from;
+  std::size_t step = 1;
+  std::size_t below = from;  // keys[below] < target
+  while (below + step < n && keys[below + step] < target) {
+    below += step;
+    step *= 2;
+  }
+  const std::size_t limit = std::min(n, below + step + 1);
+  return std::lower_bound(keys + below + 1, keys + limit, target) - keys;
 }
 
 }  // namespace dynbench::kernels

@@ -100,11 +100,13 @@ struct QueryRecord {
   std::uint32_t row;
 };
 
-// A cloud's finite points sorted by cell. A point with a NaN or infinite coordinate gets the key
-// 2^bits, above every real one, so it sorts last and is cut off.
+// A cloud's finite points sorted by cell, into `records` (`scratch` is the sort's other buffer).
+// A point with a NaN or infinite coordinate gets the key 2^bits, above every real one, so it
+// sorts last and is cut off.
 template <class Record>
-Buffer<Record> sort_by_cell(PointsView cloud, const Grid& grid, unsigned threads) {
-  Buffer<Record> records(cloud.size);
+void sort_by_cell(PointsView cloud, const Grid& grid, unsigned threads, Buffer<Record>& records,
+                  Buffer<Record>& scratch) {
+  records.resize(cloud.size);
   const auto not_finite = static_cast<decltype(Record::key)>(std::uint64_t{1} << grid.bits);
   parallel_for(cloud.size, threads, [&](std::size_t begin, std::size_t end) {
     for (std::size_t i = begin; i < end; ++i) {
@@ -115,11 +117,10 @@ Buffer<Record> sort_by_cell(PointsView cloud, const Grid& grid, unsigned threads
       if constexpr (std::is_same_v<Record, QueryRecord<decltype(Record::key)>>) record.row = static_cast<std::uint32_t>(i);
     }
   });
-  radix_sort(records, grid.bits + 1, threads);
+  radix_sort(records, scratch, grid.bits + 1, threads);
   std::size_t finite = records.size();
   while (finite > 0 && records[finite - 1].key == not_finite) --finite;
   records.resize(finite);
-  return records;
 }
 
 // The output's occupied cells, ascending; cell v holds points[starts[v], starts[v + 1]).
@@ -133,7 +134,10 @@ struct Cells {
 template <class Key>
 Cells<Key> output_cells(PointsView output, const Grid& grid, unsigned threads) {
   Cells<Key> cells;
-  cells.points = sort_by_cell<OutputRecord<Key>>(output, grid, threads);
+  {
+    Buffer<OutputRecord<Key>> scratch;
+    sort_by_cell(output, grid, threads, cells.points, scratch);
+  }
   cells.keys.reserve(cells.points.size());
   cells.starts.reserve(cells.points.size() + 1);
   for (std::size_t i = 0; i < cells.points.size(); ++i) {
@@ -208,10 +212,13 @@ void merge_join(PointsView gt, const Cells<Key>& cells, const Grid& grid, double
                 std::uint8_t* removed, unsigned threads, std::size_t query_slab) {
   const Columns columns(grid);
   const std::size_t num_cells = cells.keys.size();
+  // One pair of buffers for all slabs: fresh memory for each would be faulted in (and zeroed by
+  // the kernel) again and again.
+  Buffer<QueryRecord<Key>> queries, scratch;
   for (std::size_t slab = 0; slab < gt.size; slab += query_slab) {
     const PointsView part{gt.xyz + 3 * slab, std::min(query_slab, gt.size - slab)};
     std::uint8_t* part_removed = removed + slab;
-    const Buffer<QueryRecord<Key>> queries = sort_by_cell<QueryRecord<Key>>(part, grid, threads);
+    sort_by_cell(part, grid, threads, queries, scratch);
     if (queries.empty()) continue;
     parallel_for(queries.size(), threads, [&](std::size_t begin, std::size_t end) {
       // Each column's cursor: the first output cell at or above the column's lowest cell for
@@ -230,7 +237,7 @@ void merge_join(PointsView gt, const Cells<Key>& cells, const Grid& grid, double
           if (!near.needs_column(columns.step[c])) continue;
           const Key base = static_cast<Key>(query.key + columns.offset[c]);
           std::size_t& u = cursor[c];
-          while (u < num_cells && cells.keys[u] < base - 1) ++u;
+          u = advance_to(cells.keys.data(), num_cells, u, static_cast<Key>(base - 1));
           kept = kept_by_column(cells, u, base, near, query.xyz, threshold);
         }
         if (kept) part_removed[query.row] = 0;

@@ -129,19 +129,27 @@ VoxelMatchCounts voxel_prpr_match(PointsView cloud, const std::uint8_t* labels, 
   const std::size_t voxels = grid.voxels;
   auto run_end = [&](std::size_t v) { return v + 1 < voxels ? std::size_t(grid.starts[v + 1]) : grid.points; };
   // The estimate, voxel by voxel.
-  std::vector<std::uint8_t> untouched(voxels), present(voxels), estimate_labels(voxels);
-  std::vector<float> estimate(3 * voxels);
+  // Every entry is written before it is read (estimate only for voxels that lost points; the others
+  // read the grid's own centroid), so none is zeroed first.
+  Buffer<std::uint8_t> untouched(voxels), present(voxels), estimate_labels(voxels);
+  Buffer<float> estimate(3 * voxels);
+  // The voxels read their points' flags in voxel order, at random rows: one bit per point keeps
+  // the flags cache-resident (2 MiB for 17 M points, against 17 MiB of bytes).
+  std::vector<std::uint64_t> kept_bits((grid.points + 63) / 64);
+  for (std::size_t row = 0; row < grid.points; ++row) {
+    kept_bits[row >> 6] |= std::uint64_t{kept[row] != 0} << (row & 63);
+  }
+  auto is_kept = [&](std::int32_t row) { return (kept_bits[std::size_t(row) >> 6] >> (row & 63)) & 1; };
   parallel_for(voxels, threads, [&](std::size_t begin, std::size_t end) {
     std::vector<std::int32_t> kept_rows;
     for (std::size_t v = begin; v < end; ++v) {
       kept_rows.clear();
       for (std::size_t j = std::size_t(grid.starts[v]); j < run_end(v); ++j) {
-        if (kept[grid.order[j]]) kept_rows.push_back(grid.order[j]);
+        if (is_kept(grid.order[j])) kept_rows.push_back(grid.order[j]);
       }
       untouched[v] = kept_rows.size() == run_end(v) - std::size_t(grid.starts[v]);
       present[v] = !kept_rows.empty();
       if (untouched[v]) {
-        std::copy(&grid.centroids[3 * v], &grid.centroids[3 * v] + 3, &estimate[3 * v]);
         estimate_labels[v] = grid.labels[v];
       } else if (present[v]) {
         centroid_and_label(
@@ -160,7 +168,8 @@ VoxelMatchCounts voxel_prpr_match(PointsView cloud, const std::uint8_t* labels, 
     key_offset[n] = 0;
     for (int axis = 0; axis < 3; ++axis) key_offset[n] += std::int64_t{steps[n][axis]} * (std::int64_t{1} << shift[axis]);
   }
-  std::vector<std::uint8_t> preserved(voxels);
+  auto estimate_of = [&](std::size_t u) { return untouched[u] ? &grid.centroids[3 * u] : &estimate[3 * u]; };
+  Buffer<std::uint8_t> preserved(voxels);
   parallel_for(voxels, threads, [&](std::size_t begin, std::size_t end) {
     // Voxels come in key order, so each neighbour's key grows with v: one forward cursor each.
     std::array<std::size_t, 27> cursor{};
@@ -168,13 +177,13 @@ VoxelMatchCounts voxel_prpr_match(PointsView cloud, const std::uint8_t* labels, 
       cursor[n] = std::lower_bound(grid.keys, grid.keys + voxels, grid.keys[begin] + key_offset[n]) - grid.keys;
     }
     for (std::size_t v = begin; v < end; ++v) {
-      const std::int64_t key = grid.keys[v];
-      std::int64_t index[3];
-      for (int axis = 0; axis < 3; ++axis) index[axis] = (key >> shift[axis]) & ((std::int64_t{1} << bits[axis]) - 1);
       if (untouched[v]) {
         preserved[v] = 1;
         continue;
       }
+      const std::int64_t key = grid.keys[v];
+      std::int64_t index[3];
+      for (int axis = 0; axis < 3; ++axis) index[axis] = (key >> shift[axis]) & ((std::int64_t{1} << bits[axis]) - 1);
       double best = std::numeric_limits<double>::infinity();
       std::size_t partner = voxels;
       for (int n = 0; n < 27; ++n) {
@@ -186,11 +195,12 @@ VoxelMatchCounts voxel_prpr_match(PointsView cloud, const std::uint8_t* labels, 
         if (!inside) continue;
         const std::int64_t wanted = key + key_offset[n];
         std::size_t& u = cursor[n];
-        while (u < voxels && grid.keys[u] < wanted) ++u;
+        u = advance_to(grid.keys, voxels, u, wanted);
         if (u == voxels || grid.keys[u] != wanted || !present[u]) continue;
+        const float* other = estimate_of(u);
         double d2 = 0.0;
         for (int axis = 0; axis < 3; ++axis) {
-          const double d = double(grid.centroids[3 * v + axis]) - double(estimate[3 * u + axis]);
+          const double d = double(grid.centroids[3 * v + axis]) - double(other[axis]);
           d2 += d * d;
         }
         const double distance = std::sqrt(d2);
