@@ -37,13 +37,14 @@ int bit_length(std::uint64_t v) {
 struct Grid {
   std::array<double, 3> low{};
   double cell = 0.0;
+  double inverse_cell = 0.0;  // a multiplication, not a division, per coordinate: both sides use it
   std::array<int, 3> shift{};  // x, y, z
   int bits = 0;
 
   std::uint64_t key(const float* p) const {
     std::uint64_t key = 0;
     for (int axis = 0; axis < 3; ++axis) {
-      const auto index = static_cast<std::uint64_t>(std::floor((double(p[axis]) - low[axis]) / cell)) + 1;
+      const auto index = static_cast<std::uint64_t>(std::floor((double(p[axis]) - low[axis]) * inverse_cell)) + 1;
       key |= index << shift[axis];
     }
     return key;
@@ -72,10 +73,11 @@ Grid make_grid(PointsView a, PointsView b, double reach) {
     std::array<int, 3> bits{};
     for (int axis = 0; axis < 3; ++axis) {
       // + 1 for the start at index 1, + 1 for the neighbour above the highest cell.
-      const double top = std::floor((high[axis] - low[axis]) / grid.cell) + 2.0;
+      const double top = std::floor((high[axis] - low[axis]) * (1.0 / grid.cell)) + 2.0;
       bits[axis] = bit_length(static_cast<std::uint64_t>(std::max(top, 1.0)));
     }
     if (bits[0] + bits[1] + bits[2] <= kMaxKeyBits) {
+      grid.inverse_cell = 1.0 / grid.cell;
       grid.shift = {bits[1] + bits[2], bits[2], 0};
       grid.bits = bits[0] + bits[1] + bits[2];
       return grid;
@@ -177,7 +179,7 @@ struct Nearness {
 
   Nearness(const float* xyz, const Grid& grid, double margin) {
     for (int axis = 0; axis < 3; ++axis) {
-      const double t = (double(xyz[axis]) - grid.low[axis]) / grid.cell;
+      const double t = (double(xyz[axis]) - grid.low[axis]) * grid.inverse_cell;
       const double inside = (t - std::floor(t)) * grid.cell;
       low[axis] = inside <= margin;
       high[axis] = grid.cell - inside <= margin;
