@@ -137,6 +137,13 @@ void radix_sort(Buffer<Record>& records, int bits, unsigned threads) {
   radix_sort(records, scratch, bits, threads);
 }
 
+// floor(t) as an integer, for finite |t| < 2^62: std::floor is a library call on x86-64 without
+// SSE4.1, and the kernels take several per point.
+inline std::int64_t floor_to_int(double t) {
+  const auto truncated = static_cast<std::int64_t>(t);
+  return truncated - (t < static_cast<double>(truncated));
+}
+
 // The first position at or after `from` in the ascending keys[0, n) whose key is not below `target`:
 // a galloping search, so a cursor that walks forward pays for the distance it moves, logarithmically.
 template <class Key, class Target>

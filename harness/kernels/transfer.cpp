@@ -44,7 +44,7 @@ struct Grid {
   std::uint64_t key(const float* p) const {
     std::uint64_t key = 0;
     for (int axis = 0; axis < 3; ++axis) {
-      const auto index = static_cast<std::uint64_t>(std::floor((double(p[axis]) - low[axis]) * inverse_cell)) + 1;
+      const auto index = static_cast<std::uint64_t>(floor_to_int((double(p[axis]) - low[axis]) * inverse_cell)) + 1;
       key |= index << shift[axis];
     }
     return key;
@@ -180,7 +180,7 @@ struct Nearness {
   Nearness(const float* xyz, const Grid& grid, double margin) {
     for (int axis = 0; axis < 3; ++axis) {
       const double t = (double(xyz[axis]) - grid.low[axis]) * grid.inverse_cell;
-      const double inside = (t - std::floor(t)) * grid.cell;
+      const double inside = (t - static_cast<double>(floor_to_int(t))) * grid.cell;
       low[axis] = inside <= margin;
       high[axis] = grid.cell - inside <= margin;
     }

@@ -60,7 +60,7 @@ PclVoxelGrid build(PointsView cloud, const std::uint8_t* labels, float voxel_m, 
       for (int axis = 0; axis < 3; ++axis) {
         const float value = cloud.xyz[3 * i + axis];
         const float product = value * inverse;
-        const auto index = static_cast<std::int64_t>(std::floor(product)) - low[axis];
+        const std::int64_t index = floor_to_int(product) - low[axis];
         key |= static_cast<Key>(index) << shift[axis];
         record.xyz[axis] = value;
       }
@@ -234,13 +234,14 @@ void mark_freedom_voxels(PointsView cloud, double inverse_voxel, const std::arra
     std::int64_t cell = 0;
     bool inside = true;
     for (int axis = 0; axis < 3; ++axis) {
-      const double scaled = std::floor(double(cloud.xyz[3 * i + axis]) * inverse_voxel);
-      // Compared as doubles first: a NaN or a far point never reaches the integer conversion.
+      const double scaled = double(cloud.xyz[3 * i + axis]) * inverse_voxel;
+      // floor(scaled) is in [low, low + dims) exactly when scaled is (the bounds are integers);
+      // compared as doubles first, a NaN or a far point never reaches the integer conversion.
       if (!(scaled >= double(low[axis]) && scaled < double(low[axis] + dims[axis]))) {
         inside = false;
         break;
       }
-      cell = cell * dims[axis] + (static_cast<std::int64_t>(scaled) - low[axis]);
+      cell = cell * dims[axis] + (floor_to_int(scaled) - low[axis]);
     }
     if (inside) occupied[cell] = 1;
   }
