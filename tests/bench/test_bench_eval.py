@@ -16,6 +16,7 @@ about 1 cm (as voxel-centre outputs are), so every branch of the transfer is exe
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 
@@ -52,8 +53,9 @@ for spec in get_registry().metrics:
     except Exception as why:  # noqa: BLE001 - NotApplicable: reported, not timed as a metric
         results[spec.name] = {"not_applicable": str(why)}
     steps.append((spec.name, time.perf_counter() - t, time.process_time() - c, peak_gib()))
+from dynbench.harness.kernels import kernel_threads
 print(json.dumps({"steps": steps, "total_s": time.perf_counter() - start, "peak_rss_gib": peak_gib(),
-                  "results": results}))
+                  "results": results, "threads": kernel_threads()}))
 """
 
 
@@ -102,7 +104,8 @@ def test_eval_kitti_sized(benchmark, kitti_sized_case):
     benchmark.pedantic(evaluate_in_a_fresh_process, rounds=1, iterations=1)
     run = runs[-1]
     print(f"\neval of {GT_POINTS} gt points vs {num_cleaned} cleaned-map points, every metric: "
-          f"total {run['total_s']:.1f} s, peak memory {run['peak_rss_gib']:.2f} GiB")
+          f"total {run['total_s']:.1f} s, peak memory {run['peak_rss_gib']:.2f} GiB "
+          f"({run['threads']} kernel threads; load average {os.getloadavg()[0]:.1f})")
     # CPU seconds too: on a machine shared with other work the wall time says less.
     for name, seconds, cpu, peak in run["steps"]:
         print(f"  {name:<16} {seconds:6.2f} s wall  {cpu:6.2f} s CPU   peak so far {peak:.2f} GiB")
