@@ -93,17 +93,41 @@ def _committed_scores() -> dict[tuple[str, str], dict]:
     return {pair: rec["metrics"]["pointwise"] for pair, rec in selection.records.items() if rec["status"] == "ok"}
 
 
-def test_committed_table_one_shows_the_published_kitti_pattern_on_kitti_urban():
-    """The seed paper's pattern on KITTI 00 (its Table I), which the suite's KITTI-00-like preset
-    must show with the published methods: Octomap removes most dynamic points but also static ones
-    that ground filtering saves, Removert keeps the most static points and removes the fewest
-    dynamic ones, and ERASOR's DA is above its SA (it removes aggressively). (kitti-highway does
-    not show all of it: docs/simulator.md has its numbers.)"""
-    dataset = "synthetic/kitti-urban"
+def kitti_pattern_failures(got: dict[str, dict]) -> set[str]:
+    """The clauses of the seed paper's KITTI 00 pattern (its Table I) that ``got`` (method ->
+    pointwise scores) does not show: Octomap removes most dynamic points but also static ones that
+    ground filtering saves, Removert keeps the most static points and removes the fewest dynamic
+    ones, and ERASOR's DA is above its SA (it removes aggressively)."""
+    clauses = {
+        "octomap DA >= 85": got["octomap"]["DA"] >= 85.0,
+        "octomap SA < octomap_g SA": got["octomap"]["SA"] < got["octomap_g"]["SA"],
+        "removert highest SA": max(got, key=lambda m: got[m]["SA"]) == "removert",
+        "removert lowest DA": min(got, key=lambda m: got[m]["DA"]) == "removert",
+        "erasor DA > SA": got["erasor"]["DA"] > got["erasor"]["SA"],
+    }
+    return {name for name, shown in clauses.items() if not shown}
+
+
+def test_the_pattern_check_names_each_clause_that_fails():
+    urban = {"octomap": (79.72, 89.30), "octomap_g": (95.04, 88.74), "octomap_gf": (95.04, 88.74),
+             "removert": (98.91, 41.23), "erasor": (67.26, 92.40)}  # kitti-urban, generator version 4
+    got = {m: {"SA": sa, "DA": da} for m, (sa, da) in urban.items()}
+    assert kitti_pattern_failures(got) == set()
+    got["erasor"] = {"SA": 99.5, "DA": 40.0}
+    assert kitti_pattern_failures(got) == {"removert highest SA", "removert lowest DA", "erasor DA > SA"}
+
+
+@pytest.mark.parametrize("dataset, not_shown", [
+    ("synthetic/kitti-urban", set()),
+    # 12 consecutive 10 Hz sweeps are what the demo's time allows; the cars of the last sweeps stay
+    # in the occupancy maps and ERASOR gets 3 queries. At 141 sweeps both clauses hold
+    # (docs/simulator.md, "kitti-highway: consecutive sweeps and a real cross-fall").
+    ("synthetic/kitti-highway", {"octomap DA >= 85", "erasor DA > SA"}),
+])
+def test_committed_table_one_shows_the_published_kitti_pattern(dataset, not_shown):
+    """The suite's KITTI-like presets show the seed paper's KITTI pattern with the published
+    methods, each clause the preset does not show named here and measured in docs/simulator.md
+    (so a change that makes it show one, or lose one, fails until both are updated)."""
     scores = _committed_scores()
     got = {m: scores[(m, dataset)] for m in SEED_PAPER_METHODS}
-    assert got["octomap"]["DA"] >= 85.0, got["octomap"]
-    assert got["octomap"]["SA"] < got["octomap_g"]["SA"], (got["octomap"], got["octomap_g"])
-    assert max(got, key=lambda m: got[m]["SA"]) == "removert", got
-    assert min(got, key=lambda m: got[m]["DA"]) == "removert", got
-    assert got["erasor"]["DA"] > got["erasor"]["SA"], got["erasor"]
+    assert kitti_pattern_failures(got) == not_shown, got

@@ -298,3 +298,28 @@ def test_exact_poses_and_slam_like_noise():
     np.testing.assert_array_equal(exact.sequence.labels, noisy.sequence.labels)
     assert not np.allclose(exact.sequence.xyz(), noisy.sequence.xyz())
     assert noisy.sequence.metadata["pose_noise"] == "slam"
+
+
+# --- how a scale picks its sweep times -----------------------------------------------------------
+
+def test_kitti_highway_default_is_consecutive_10hz_sweeps_and_others_spread_over_the_span():
+    from dynbench.datasets.simulator.generate import sweep_times
+    from dynbench.datasets.simulator.presets import DURATION_S, get_preset
+
+    highway, urban = get_preset("kitti-highway"), get_preset("kitti-urban")
+    np.testing.assert_allclose(sweep_times(highway, "default", None), 0.1 * np.arange(12))
+    np.testing.assert_allclose(sweep_times(highway, "default", 30), 0.1 * np.arange(30))  # same rate
+    np.testing.assert_allclose(sweep_times(highway, "default", 5, 14.0), np.linspace(0, 14.0, 5))  # --duration wins
+    np.testing.assert_allclose(sweep_times(highway, "quick", None), np.linspace(0, DURATION_S, 12))
+    np.testing.assert_allclose(sweep_times(urban, "default", None), np.linspace(0, DURATION_S, 24))
+    with pytest.raises(ValueError, match="span 15"):
+        sweep_times(highway, "default", 151)
+
+
+def test_kitti_highway_ground_falls_2_5_percent_from_the_central_strip():
+    from dynbench.datasets.simulator.generate import build_scene
+
+    scene = build_scene("kitti-highway", 0)
+    y = np.array([0.0, 2.0, -5.25, 8.0, -14.0, 30.0])
+    z = scene.ground_height(np.zeros_like(y), y)
+    np.testing.assert_allclose(z, [0.0, 0.0, -0.08125, -0.15, -0.3, -0.3], atol=1e-12)

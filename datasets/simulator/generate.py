@@ -35,10 +35,17 @@ def build_scene(preset: str | Preset, seed: int = 0) -> Scene:
 def sweep_times(preset: Preset, scale: str, frames: int | None, duration_s: float | None = None) -> np.ndarray:
     """Scene time of each sweep: ``frames`` sweeps spread evenly over the first ``duration_s``
     seconds (default: the preset's whole span). ``frames=30, duration_s=2.9`` is 30 consecutive
-    sweeps at 10 Hz, like a 30-frame excerpt of a real drive."""
-    n = frames if frames is not None else preset.sampling(scale).frames
+    sweeps at 10 Hz, like a 30-frame excerpt of a real drive. A scale with a sweep period and no
+    ``duration_s`` takes its sweeps that far apart from time 0 instead (``frames`` of them)."""
+    sampling = preset.sampling(scale)
+    n = frames if frames is not None else sampling.frames
     if n < 1:
         raise ValueError("frames must be at least 1")
+    if duration_s is None and sampling.period_s is not None:
+        span = sampling.period_s * (n - 1)
+        if span > DURATION_S:
+            raise ValueError(f"{n} sweeps {sampling.period_s:g} s apart span {span:g} s, more than the preset's {DURATION_S:g} s")
+        return sampling.period_s * np.arange(n, dtype=np.float64)
     span = DURATION_S if duration_s is None else float(duration_s)
     if not 0.0 <= span <= DURATION_S:
         raise ValueError(f"duration must be in [0, {DURATION_S:g}] s, got {duration_s}")
@@ -156,6 +163,8 @@ def simulate(
     )
     if duration_s is not None:  # only then: the default sequences' metadata stays as it was
         seq.metadata["duration_s"] = float(duration_s)
+    elif sampling.period_s is not None:
+        seq.metadata["sweep_period_s"] = float(sampling.period_s)
     return Simulation(seq, scene, p, times, np.array(sweeps), mounts, true_sensor, true_vehicle, beams_all, below_all, mats_all)
 
 

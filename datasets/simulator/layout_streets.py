@@ -60,17 +60,27 @@ def kitti_urban(rng: np.random.Generator) -> Scene:
     return Scene(meshes.merge(parts), actors, h, ego, "residential street")
 
 
-def kitti_highway(rng: np.random.Generator) -> Scene:
-    """A highway: three lanes each way, guard rails, little structure, long flat ground."""
-    def h(x, y):
-        return 0.02 * detmath.sin(np.asarray(x, dtype=np.float64) / 60.0)
+#: Cross-fall of a motorway carriageway in the straight (German RAA: 2.5 %, KITTI drives in
+#: Karlsruhe): each carriageway falls away from the central strip so that rain runs off.
+HIGHWAY_CROSS_FALL = 0.025
 
+
+def kitti_highway(rng: np.random.Generator) -> Scene:
+    """A highway: three lanes each way, guard rails, little structure, long ground that falls
+    2.5 % from a flat 4 m central strip to 14 m out (the roof profile of a real motorway)."""
+    def h(x, y):
+        across = np.clip(np.abs(np.asarray(y, dtype=np.float64)), 2.0, 14.0) - 2.0
+        return 0.02 * detmath.sin(np.asarray(x, dtype=np.float64) / 60.0) - HIGHWAY_CROSS_FALL * across
+
+    # The profile's two bends (|y| = 2 and 14 m) lie on grid lines of the 4 m ground mesh, so the
+    # mesh is the height field itself across the road.
     parts = [street.ground((-160, 560), (-90, 90), h, 11.5, 13.0, cell=4.0)]
     for side in (-1, 1):
-        for x0 in range(-150, 550, 50):  # guard rail segments
-            parts.append(meshes.box((x0 + 25, side * 12.3, 0.55), (50.0, 0.15, 0.5), material="fence"))
+        for x0 in range(-150, 550, 50):  # guard rail segments, on the ground they stand on
+            z = float(h(np.array([x0 + 25.0]), np.array([side * 12.3]))[0])
+            parts.append(meshes.box((x0 + 25, side * 12.3, z + 0.55), (50.0, 0.15, 0.5), material="fence"))
             for xp in range(x0, x0 + 50, 4):
-                parts.append(meshes.box((xp, side * 12.3, 0.25), (0.12, 0.12, 0.6), material="fence"))
+                parts.append(meshes.box((xp, side * 12.3, z + 0.25), (0.12, 0.12, 0.6), material="fence"))
         parts += street.pole_row(rng, (-140 + 30 * side, 540), side * 13.5, 60.0, h)
         for _ in range(10):  # scattered trees and a few distant buildings
             x = rng.uniform(-140, 540)

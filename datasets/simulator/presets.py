@@ -3,8 +3,10 @@
 Every preset spans the same 14 s of scene time (KITTI 00's benchmark excerpt is 141 frames at
 10 Hz). ``full`` samples it at the sensor's real rate; ``default`` (the suite the demo and the
 leaderboard run) casts the same real scan geometry, every beam at the instrument's own azimuth step,
-but fewer sweeps over the span, so ``make demo`` stays within its time budget. ``quick`` is for tests
-that need speed only: fewer sweeps still, with a thinned azimuth step; no leaderboard shows it.
+but fewer sweeps, so ``make demo`` stays within its time budget: spread over the span, or (a
+sampling with a period) consecutive at the sensor's rate from time 0, a short excerpt of the drive.
+``quick`` is for tests that need speed only: fewer sweeps still, with a thinned azimuth step; no
+leaderboard shows it.
 """
 
 from __future__ import annotations
@@ -24,8 +26,11 @@ SCALES = ("default", "quick", "full")
 
 @dataclass(frozen=True)
 class Sampling:
-    frames: int  # sweeps (per sensor) over the preset's duration
+    frames: int  # sweeps (per sensor)
     azimuth_thinning: int  # cast every n-th azimuth column of the real instrument (1: all of them)
+    # Seconds between consecutive sweeps from scene time 0, as a recording at the sensor's rate
+    # takes them (0.1: 10 Hz); None: the sweeps are spread evenly over the preset's whole span.
+    period_s: float | None = None
 
 
 @dataclass(frozen=True)
@@ -50,7 +55,11 @@ class Preset:
 # kitti-urban, the KITTI 00 of the suite, gets 24: ERASOR compares every 4th scan with the map and
 # Octomap needs repeated passes through vacated space, so with 6 sweeps over 14 s neither shows the
 # behaviour it has on KITTI (ERASOR DA 16 at 6 sweeps, 84 at 12, 92 at 24; SA 90 / 87 / 67).
-# kitti-highway gets 12 (its far rays make each sweep the suite's most expensive to ray-cast).
+# kitti-highway gets 12 (its far rays make each sweep the suite's most expensive to ray-cast), and
+# they are consecutive at the HDL-64E's 10 Hz, as a real recording's: spread over the 14 s (1.27 s,
+# 32 m of ego travel apart) the cars ahead at about the ego's speed left trails no later ray passed
+# through (Octomap DA 9.5; 58 at 10 Hz; docs/simulator.md has the measurements, and why 12 sweeps
+# still fall short of the paper's Octomap DA and ERASOR pattern).
 # ``quick`` is what ``default`` was up to generator version 2 (about one sweep a second, thinned).
 _HDL = dict(default=Sampling(6, 1), quick=Sampling(12, 5))
 PRESETS: dict[str, Preset] = {
@@ -60,8 +69,8 @@ PRESETS: dict[str, Preset] = {
                "cars both ways, a cyclist, pedestrians", layout_streets.kitti_urban, sensors.KITTI_RIG,
                Sampling(24, 1), Sampling(12, 5)),
         Preset("kitti-highway", "highway at 25 m/s, HDL-64E: fast traffic, a truck, sparse structure, "
-               "long grazing-angle ground", layout_streets.kitti_highway, sensors.KITTI_RIG,
-               Sampling(12, 1), Sampling(12, 5)),
+               "long grazing-angle ground with a 2.5 % cross-fall", layout_streets.kitti_highway, sensors.KITTI_RIG,
+               Sampling(12, 1, period_s=0.1), Sampling(12, 5)),
         Preset("av2-city", "Argoverse-2-like city intersection, two VLP-32C: many pedestrians, poles and "
                "trees, a bus and a truck", layout_streets.av2_city, sensors.AV2_RIG,
                Sampling(4, 1), Sampling(8, 4)),
