@@ -61,8 +61,9 @@ def list_command(as_json: bool) -> None:
               help="default: the real scan geometry, a few sweeps (the leaderboard's suite); quick: fewer "
                    "points for tests (thinned azimuth); full: KITTI-00-sized (141 sweeps).")
 @click.option("--duration", "duration_s", type=click.FloatRange(min=0.0), default=None,
-              help="Scene time (s) the sweeps span, from the start (default: the preset's 14 s); "
-                   "--frames 30 --duration 2.9 is 30 consecutive sweeps at 10 Hz.")
+              help="Scene time (s) the sweeps span, from the start (default: the preset's 14 s, or, for a "
+                   "scale with a sweep period such as kitti-highway's default, consecutive sweeps that far "
+                   "apart); --frames 30 --duration 2.9 is 30 consecutive sweeps at 10 Hz.")
 @click.option("--format", "fmt", type=click.Choice(FORMATS), default="pcd", show_default=True)
 @click.option("--pose-noise", type=click.Choice(["none", "slam"]), default="none", show_default=True,
               help="slam: report poses with SLAM-like drift and jitter.")
