@@ -55,6 +55,7 @@ PUBLISHED_BUILDS: dict[str, PublishedBuild] = {
         PublishedBuild("removert", "removert", {"params_kitti.yaml": None, "params_av.yaml": "av2"}),
         PublishedBuild("erasor", "erasor",
                        {"seq_00.yaml": None, "av2.yaml": "av2", "seq_semindoor.yaml": "semi_indoor"}),
+        PublishedBuild("dufomap", "dufomap", {}),
     )
 }
 

@@ -36,6 +36,7 @@ BUILTIN_PLUGINS: tuple[str, ...] = (
     "dynbench.plugins.erasor.plugin",
     "dynbench.plugins.removert.plugin",
     "dynbench.plugins.octomap.plugin",
+    "dynbench.plugins.dufomap.plugin",
     "dynbench.datasets.plugin",
     "dynbench.harness.user_methods",
 )

@@ -29,7 +29,7 @@ from dynbench.harness.fidelity import (
 
 FIXTURES = Path(__file__).parent / "data" / "fidelity"
 FIXTURE_NAMES = ("av2-city", "failure-sloped-ground", "kitti-urban-full6", "semi-indoor")
-REFERENCE_METHODS = ("octomap", "octomap_g", "octomap_gf", "removert", "erasor")
+REFERENCE_METHODS = ("octomap", "octomap_g", "octomap_gf", "removert", "erasor", "dufomap")
 
 
 def _fake_fixture(tmp_path: Path, labels: np.ndarray, verdicts: dict[str, np.ndarray], config=None):
