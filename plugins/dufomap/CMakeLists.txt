@@ -3,6 +3,7 @@ find_package(OpenMP REQUIRED COMPONENTS CXX)
 
 add_library(dynbench_dufomap_lib STATIC
   dufomap.cpp
+  free_ray_tracer.cpp
   void_extraction.cpp
   voxel_bits.cpp
 )

@@ -13,6 +13,8 @@
 #include "dynbench/sequence.hpp"
 #include "dynbench/threads.hpp"
 #include "dynbench/timer.hpp"
+#include "free_ray_tracer.hpp"
+#include "parallel.hpp"
 #include "ray_cast.hpp"
 
 namespace dynbench::dufomap {
@@ -44,6 +46,24 @@ Vec3 to_vec(const Eigen::Vector3f& p) { return {p.x(), p.y(), p.z()}; }
 float squared_distance(const Vec3& a, const Vec3& b) {
   const float dx = a.x - b.x, dy = a.y - b.y, dz = a.z - b.z;
   return dx * dx + dy * dy + dz * dz;
+}
+
+// A counting sort on a 16-bit pseudo-angle around the sensor (stable: ties keep their order).
+void sort_by_azimuth(std::vector<Vec3>& goals, const Vec3& sensor) {
+  constexpr std::size_t kBuckets = 1 << 16;
+  std::vector<std::uint16_t> bucket(goals.size());
+  for (std::size_t i = 0; i < goals.size(); ++i) {
+    const float dx = goals[i].x - sensor.x, dy = goals[i].y - sensor.y;
+    const float p = dy / (std::abs(dx) + std::abs(dy) + 1e-30f);  // in [-1, 1], monotone per half plane
+    const float angle = dx < 0.0f ? 2.0f - p : (dy < 0.0f ? 4.0f + p : p);  // in [0, 4)
+    bucket[i] = static_cast<std::uint16_t>(std::clamp(angle * (kBuckets / 4.0f), 0.0f, kBuckets - 1.0f));
+  }
+  std::vector<std::uint32_t> start(kBuckets + 1, 0);
+  for (const std::uint16_t b : bucket) ++start[b + 1u];
+  std::partial_sum(start.begin(), start.end(), start.begin());
+  std::vector<Vec3> sorted(goals.size());
+  for (std::size_t i = 0; i < goals.size(); ++i) sorted[start[bucket[i]]++] = goals[i];
+  goals.swap(sorted);
 }
 
 std::uint64_t sort_key(const VoxelKey& k) {
@@ -120,19 +140,7 @@ std::vector<Vec3> DufoMap::ray_goals(const std::vector<Eigen::Vector3f>& points,
     occupied_.clear();
     VoxelWriter writer(occupied_);
     for (const std::uint32_t i : used) writer.set(geometry_.key(to_vec(points[i])));
-    for (std::size_t b = 0; b < occupied_.block_count(); ++b) {
-      const BlockId id = occupied_.block_id(b);
-      const std::int32_t x0 = block_axis(id, 0) * 64, y0 = block_axis(id, 1) * kBlockRowsY,
-                         z0 = block_axis(id, 2) * kBlockRowsZ;
-      const std::uint64_t* rows = occupied_.block(b);
-      for (std::size_t w = 0; w < kBlockWords; ++w) {
-        for (std::uint64_t bits = rows[w]; bits != 0; bits &= bits - 1) {
-          const VoxelKey k{x0 + __builtin_ctzll(bits), y0 + static_cast<std::int32_t>(w % kBlockRowsY),
-                           z0 + static_cast<std::int32_t>(w / kBlockRowsY)};
-          goals.push_back(geometry_.centre(k));
-        }
-      }
-    }
+    for_each_voxel(occupied_, [this, &goals](const VoxelKey& k) { goals.push_back(geometry_.centre(k)); });
     return goals;
   }
   // centroid / uniform: the points of each voxel together, in input order (the published build
@@ -180,44 +188,34 @@ ScanStats DufoMap::integrate(const std::vector<Eigen::Vector3f>& points, const E
     stats.origin_in_range = false;
     return stats;
   }
-  const std::vector<Vec3> goals = ray_goals(points, sensor, stats);
+  std::vector<Vec3> goals = ray_goals(points, sensor, stats);
   stats.goals = goals.size();
+  // Rays in azimuth order: neighbouring rays share most of their voxels (cache), and a thread's
+  // chunk of goals is one sector. The sets built are the same in any order.
+  sort_by_azimuth(goals, sensor);
   if (goals.empty()) return stats;
-  const std::int64_t goal_count = static_cast<std::int64_t>(goals.size());
   const float band = settings_.inflate_hits_dist;
   const float min_range = settings_.min_range;
 
   // Every goal's hit band first: the free rays stop at any of them.
   for (VoxelBits& set : thread_sets_) set.clear();
-#pragma omp parallel num_threads(threads_)
-  {
-    VoxelWriter hit(thread_sets_[static_cast<std::size_t>(thread_id())]);
-#pragma omp for schedule(dynamic, 1024)
-    for (std::int64_t g = 0; g < goal_count; ++g) {
-      cast_hit_band(geometry_, sensor, goals[static_cast<std::size_t>(g)], band, min_range,
-                    [&hit](const VoxelKey& k) { hit.set(k); });
+  parallel_chunks(threads_, goals.size(), 2048, [&](int thread, std::size_t begin, std::size_t end) {
+    VoxelWriter hit(thread_sets_[static_cast<std::size_t>(thread)]);
+    for (std::size_t g = begin; g < end; ++g) {
+      cast_hit_band(geometry_, sensor, goals[g], band, min_range, [&hit](const VoxelKey& k) { hit.set(k); });
     }
-  }
+  });
   hits_.clear();
   for (const VoxelBits& set : thread_sets_) hits_.merge(set);
 
-  const VoxelKey origin_key = geometry_.key(sensor);
-  const Vec3 border = geometry_.centre(origin_key) - sensor;
   const float max_distance = settings_.max_range < 0.0f ? std::numeric_limits<float>::max() : settings_.max_range;
   const int compensation = settings_.inflate_unknown_compensation ? settings_.inflate_unknown : 0;
-  const bool passthrough = settings_.ray_passthrough_hits;
+  const FreeRayTracer tracer(geometry_, sensor, max_distance, compensation, settings_.ray_passthrough_hits);
   for (VoxelBits& set : thread_sets_) set.clear();
-#pragma omp parallel num_threads(threads_)
-  {
-    VoxelWriter miss(thread_sets_[static_cast<std::size_t>(thread_id())]);
-    VoxelReader hit(hits_);
-#pragma omp for schedule(dynamic, 256)
-    for (std::int64_t g = 0; g < goal_count; ++g) {
-      cast_free_ray(geometry_, sensor, origin_key, border, goals[static_cast<std::size_t>(g)], max_distance,
-                    compensation, passthrough, [&hit](const VoxelKey& k) { return hit.test(k); },
-                    [&miss](const VoxelKey& k) { miss.set(k); });
-    }
-  }
+  parallel_chunks(threads_, goals.size(), 512, [&](int thread, std::size_t begin, std::size_t end) {
+    VoxelBits& mine = thread_sets_[static_cast<std::size_t>(thread)];
+    for (std::size_t g = begin; g < end; ++g) tracer.trace(goals[g], hits_, mine);
+  });
   misses_.clear();
   for (const VoxelBits& set : thread_sets_) misses_.merge(set);
 

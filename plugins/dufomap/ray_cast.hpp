@@ -24,13 +24,13 @@ inline int sign_of(float v) { return (0.0f < v) - (v < 0.0f); }
 // A ray's traversal state: the current voxel and, per axis, the ray parameter of the next
 // boundary (t_max) and the parameter length of one voxel (t_delta).
 struct Traversal {
-  VoxelKey key;
+  std::int32_t k[3];
   int step[3] = {0, 0, 0};
   float t_max[3] = {0, 0, 0};
   float t_delta[3] = {0, 0, 0};
 
   // `border`: the start voxel's centre minus the start point; `dir`: unit direction.
-  Traversal(const VoxelKey& start, const Vec3& border, const Vec3& dir, float edge) : key(start) {
+  Traversal(const VoxelKey& start, const Vec3& border, const Vec3& dir, float edge) : k{start.x, start.y, start.z} {
     constexpr float kNever = std::numeric_limits<float>::max();
     for (int a = 0; a < 3; ++a) {
       step[a] = sign_of(dir[a]);
@@ -39,6 +39,7 @@ struct Traversal {
     }
   }
 
+  VoxelKey key() const { return {k[0], k[1], k[2]}; }
   bool moves() const { return step[0] != 0 || step[1] != 0 || step[2] != 0; }
 
   int next_axis() const {
@@ -48,7 +49,7 @@ struct Traversal {
   // Moves into the next voxel; returns the axis it moved along.
   int advance() {
     const int a = next_axis();
-    key[a] += step[a];
+    k[a] += step[a];
     t_max[a] += t_delta[a];
     return a;
   }
@@ -86,10 +87,10 @@ void cast_hit_band(const VoxelGeometry& geometry, const Vec3& sensor, const Vec3
   float total = 0.0f;
   for (int a = 0; a < 3; ++a) total = total + std::max(0.0f, ray.crossings(a, length));
   std::size_t steps = static_cast<std::size_t>(total);
-  visit(ray.key);
+  visit(ray.key());
   while (steps--) {
     ray.advance();
-    visit(ray.key);
+    visit(ray.key());
   }
 }
 
@@ -110,26 +111,26 @@ void cast_free_ray(const VoxelGeometry& geometry, const Vec3& origin, const Voxe
   float total = 0.0f;
   for (int a = 0; a < 3; ++a) total = total + ray.crossings(a, distance);
   std::size_t steps = to_step_count(total);
-  visit(ray.key);
+  visit(ray.key());
   if (!ray.moves()) return;  // the goal is the sensor: no direction to walk
   if (passthrough) {
     // A negative count cannot mean "until a hit" here; the published loop would not end.
     if (total < 0.0f) steps = 0;
     while (steps--) {
       ray.advance();
-      visit(ray.key);
+      visit(ray.key());
     }
   } else {
-    while (steps-- && !is_hit(ray.key)) {
+    while (steps-- && !is_hit(ray.key())) {
       ray.advance();
-      visit(ray.key);
+      visit(ray.key());
     }
   }
-  const VoxelKey stop = ray.key;
+  const std::int32_t stop[3] = {ray.k[0], ray.k[1], ray.k[2]};
   int axis = 0;
-  while (std::abs(stop[axis] - ray.key[axis]) != compensation) {
+  while (std::abs(stop[axis] - ray.k[axis]) != compensation) {
     axis = ray.advance();
-    visit(ray.key);
+    visit(ray.key());
   }
 }
 

@@ -38,12 +38,12 @@ std::size_t VoxelBits::slot_of(BlockId id) const {
 
 const std::uint64_t* VoxelBits::find(BlockId id) const {
   const std::size_t slot = slot_of(id);
-  return table_keys_[slot] == kEmptySlot ? nullptr : rows_of(table_index_[slot]);
+  return table_keys_[slot] == kEmptySlot ? nullptr : words_of(table_index_[slot]);
 }
 
 std::uint64_t* VoxelBits::find(BlockId id) {
   const std::size_t slot = slot_of(id);
-  return table_keys_[slot] == kEmptySlot ? nullptr : rows_of(table_index_[slot]);
+  return table_keys_[slot] == kEmptySlot ? nullptr : words_of(table_index_[slot]);
 }
 
 std::ptrdiff_t VoxelBits::index_of(BlockId id) const {
@@ -65,7 +65,7 @@ void VoxelBits::grow() {
 
 std::uint64_t* VoxelBits::get(BlockId id) {
   std::size_t slot = slot_of(id);
-  if (table_keys_[slot] != kEmptySlot) return rows_of(table_index_[slot]);
+  if (table_keys_[slot] != kEmptySlot) return words_of(table_index_[slot]);
   // At most half full: short probes.
   if (2 * (ids_.size() + 1) > table_keys_.size()) {
     grow();
@@ -78,9 +78,9 @@ std::uint64_t* VoxelBits::get(BlockId id) {
   ids_.push_back(id);
   table_keys_[slot] = id;
   table_index_[slot] = static_cast<std::uint32_t>(index);
-  std::uint64_t* rows = rows_of(index);
-  std::memset(rows, 0, kBlockWords * sizeof(std::uint64_t));
-  return rows;
+  std::uint64_t* words = words_of(index);
+  std::memset(words, 0, kBlockWords * sizeof(std::uint64_t));
+  return words;
 }
 
 void VoxelBits::merge(const VoxelBits& other) {
@@ -94,8 +94,8 @@ void VoxelBits::merge(const VoxelBits& other) {
 std::size_t VoxelBits::count() const {
   std::size_t n = 0;
   for (std::size_t i = 0; i < ids_.size(); ++i) {
-    const std::uint64_t* rows = rows_of(i);
-    for (std::size_t w = 0; w < kBlockWords; ++w) n += std::bitset<64>(rows[w]).count();
+    const std::uint64_t* words = words_of(i);
+    for (std::size_t w = 0; w < kBlockWords; ++w) n += std::bitset<64>(words[w]).count();
   }
   return n;
 }

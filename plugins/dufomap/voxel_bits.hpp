@@ -1,11 +1,14 @@
-// A sparse set of voxels as bits: blocks of 64 x 16 x 16 voxels (2 KiB), each a 16 x 16 grid of
-// 64-bit rows along x, found through an open-addressing hash of the block coordinates.
+// A sparse set of voxels as bits: blocks of 32^3 voxels (4 KiB), found through an
+// open-addressing hash of the block coordinates. Inside a block, each 64-bit word is a brick of
+// 4 x 4 x 4 voxels (bit x + 4 y + 16 z) and the 8^3 bricks are in Morton order, so a cache line
+// holds an 8^3 cube: a ray walking in any direction touches a new line every ~8 steps, not every
+// step (the published UFOMap grid has the same layout, at 64^3 per block).
 //
-// Rows along x make the erosion separable into shifts and ANDs (void_extraction.cpp). What a set
-// holds never depends on the order of insertion, and no result iterates the hash table: blocks
-// are kept in creation order, which only the input order decides.
+// What a set holds never depends on the order of insertion, and no result iterates the hash
+// table: blocks are kept in creation order, which only the input order decides.
 #pragma once
 
+#include <array>
 #include <cstddef>
 #include <cstdint>
 #include <memory>
@@ -15,12 +18,11 @@
 
 namespace dynbench::dufomap {
 
-inline constexpr int kBlockBitsX = 6;  // 64 voxels: one row word
-inline constexpr int kBlockBitsY = 4;  // 16 rows
-inline constexpr int kBlockBitsZ = 4;  // 16 rows
-inline constexpr int kBlockRowsY = 1 << kBlockBitsY;
-inline constexpr int kBlockRowsZ = 1 << kBlockBitsZ;
-inline constexpr std::size_t kBlockWords = std::size_t{kBlockRowsY} * kBlockRowsZ;
+inline constexpr int kBlockBits = 5;                  // 32 voxels per block edge
+inline constexpr std::int32_t kBlockEdge = 1 << kBlockBits;
+inline constexpr int kBrickEdge = 4;                  // 4 voxels per brick edge: 64 bits
+inline constexpr int kBricksPerEdge = kBlockEdge / kBrickEdge;  // 8
+inline constexpr std::size_t kBlockWords = std::size_t{kBricksPerEdge} * kBricksPerEdge * kBricksPerEdge;
 
 // Block coordinates packed into one word (21 bits per axis, offset so they are non-negative).
 using BlockId = std::uint64_t;
@@ -31,19 +33,70 @@ inline BlockId block_id_of(std::int32_t bx, std::int32_t by, std::int32_t bz) {
          static_cast<std::uint64_t>(bz + kOffset);
 }
 inline BlockId block_id_of(const VoxelKey& k) {
-  return block_id_of(k.x >> kBlockBitsX, k.y >> kBlockBitsY, k.z >> kBlockBitsZ);
+  return block_id_of(k.x >> kBlockBits, k.y >> kBlockBits, k.z >> kBlockBits);
 }
 inline std::int32_t block_axis(BlockId id, int axis) {
   constexpr std::int64_t kOffset = std::int64_t{1} << 20;
   const int shift = axis == 0 ? 42 : (axis == 1 ? 21 : 0);
   return static_cast<std::int32_t>(static_cast<std::int64_t>((id >> shift) & 0x1fffff) - kOffset);
 }
-// The row of `k` inside its block, and its bit in that row.
-inline std::size_t row_of(const VoxelKey& k) {
-  return static_cast<std::size_t>(k.y & (kBlockRowsY - 1)) +
-         kBlockRowsY * static_cast<std::size_t>(k.z & (kBlockRowsZ - 1));
+
+namespace detail {
+// The Morton bits of a brick coordinate (0..7) on one axis: x at bits 0, 3, 6; y at 1, 4, 7;
+// z at 2, 5, 8.
+constexpr std::array<std::uint16_t, kBricksPerEdge> morton_axis(int axis) {
+  std::array<std::uint16_t, kBricksPerEdge> spread{};
+  for (int i = 0; i < kBricksPerEdge; ++i) {
+    int bits = 0;
+    for (int b = 0; b < 3; ++b) bits |= ((i >> b) & 1) << (3 * b + axis);
+    spread[static_cast<std::size_t>(i)] = static_cast<std::uint16_t>(bits);
+  }
+  return spread;
 }
-inline std::uint64_t bit_of(const VoxelKey& k) { return std::uint64_t{1} << (k.x & 63); }
+inline constexpr std::array<std::uint16_t, kBricksPerEdge> kMorton[3] = {morton_axis(0), morton_axis(1), morton_axis(2)};
+}  // namespace detail
+
+// A voxel by its coordinates inside its block (0..31): its word and its bit in that word.
+inline std::size_t word_of_local(std::int32_t lx, std::int32_t ly, std::int32_t lz) {
+  return static_cast<std::size_t>(detail::kMorton[0][static_cast<std::size_t>(lx >> 2)] |
+                                  detail::kMorton[1][static_cast<std::size_t>(ly >> 2)] |
+                                  detail::kMorton[2][static_cast<std::size_t>(lz >> 2)]);
+}
+inline std::uint64_t bit_of_local(std::int32_t lx, std::int32_t ly, std::int32_t lz) {
+  return std::uint64_t{1} << ((lx & 3) | ((ly & 3) << 2) | ((lz & 3) << 4));
+}
+inline std::size_t word_of(const VoxelKey& k) {
+  constexpr std::int32_t m = kBlockEdge - 1;
+  return word_of_local(k.x & m, k.y & m, k.z & m);
+}
+inline std::uint64_t bit_of(const VoxelKey& k) { return bit_of_local(k.x, k.y, k.z); }
+
+// The brick coordinate (0..7) on `axis` of word `word` of a block.
+inline std::int32_t brick_of_word(std::size_t word, int axis) {
+  std::int32_t c = 0;
+  for (int b = 0; b < 3; ++b) c |= static_cast<std::int32_t>((word >> (3 * b + axis)) & 1) << b;
+  return c;
+}
+
+// Calls f(key) for every voxel of the set, block by block in creation order.
+template <class Set, class F>
+void for_each_voxel(const Set& set, F&& f) {
+  for (std::size_t b = 0; b < set.block_count(); ++b) {
+    const BlockId id = set.block_id(b);
+    const std::int32_t x0 = block_axis(id, 0) * kBlockEdge, y0 = block_axis(id, 1) * kBlockEdge,
+                       z0 = block_axis(id, 2) * kBlockEdge;
+    const std::uint64_t* words = set.block(b);
+    for (std::size_t w = 0; w < kBlockWords; ++w) {
+      if (words[w] == 0) continue;
+      const std::int32_t bx = x0 + 4 * brick_of_word(w, 0), by = y0 + 4 * brick_of_word(w, 1),
+                         bz = z0 + 4 * brick_of_word(w, 2);
+      for (std::uint64_t bits = words[w]; bits != 0; bits &= bits - 1) {
+        const int i = __builtin_ctzll(bits);
+        f(VoxelKey{bx + (i & 3), by + ((i >> 2) & 3), bz + (i >> 4)});
+      }
+    }
+  }
+}
 
 class VoxelBits {
  public:
@@ -52,17 +105,17 @@ class VoxelBits {
   // Empties the set; the memory is kept for the next use.
   void clear();
 
-  // The rows of a block, or nullptr when the set holds nothing there.
+  // The words of a block, or nullptr when the set holds nothing there.
   const std::uint64_t* find(BlockId id) const;
   std::uint64_t* find(BlockId id);
-  // The rows of a block, created (all zero) when missing. Pointers stay valid until clear().
+  // The words of a block, created (all zero) when missing. Pointers stay valid until clear().
   std::uint64_t* get(BlockId id);
 
   bool test(const VoxelKey& k) const {
-    const std::uint64_t* rows = find(block_id_of(k));
-    return rows != nullptr && (rows[row_of(k)] & bit_of(k)) != 0;
+    const std::uint64_t* words = find(block_id_of(k));
+    return words != nullptr && (words[word_of(k)] & bit_of(k)) != 0;
   }
-  void set(const VoxelKey& k) { get(block_id_of(k))[row_of(k)] |= bit_of(k); }
+  void set(const VoxelKey& k) { get(block_id_of(k))[word_of(k)] |= bit_of(k); }
 
   // Adds every voxel of `other`.
   void merge(const VoxelBits& other);
@@ -70,8 +123,8 @@ class VoxelBits {
   // Blocks in creation order.
   std::size_t block_count() const noexcept { return ids_.size(); }
   BlockId block_id(std::size_t i) const { return ids_[i]; }
-  const std::uint64_t* block(std::size_t i) const { return rows_of(i); }
-  std::uint64_t* block(std::size_t i) { return rows_of(i); }
+  const std::uint64_t* block(std::size_t i) const { return words_of(i); }
+  std::uint64_t* block(std::size_t i) { return words_of(i); }
   // The index of a block in creation order, or -1.
   std::ptrdiff_t index_of(BlockId id) const;
 
@@ -79,9 +132,9 @@ class VoxelBits {
   std::size_t memory_bytes() const noexcept;
 
  private:
-  static constexpr std::size_t kChunkBlocks = 64;  // blocks are allocated in chunks: stable pointers
+  static constexpr std::size_t kChunkBlocks = 16;  // blocks are allocated in chunks: stable pointers
 
-  std::uint64_t* rows_of(std::size_t i) const {
+  std::uint64_t* words_of(std::size_t i) const {
     return chunks_[i / kChunkBlocks].get() + (i % kChunkBlocks) * kBlockWords;
   }
   std::size_t slot_of(BlockId id) const;
@@ -100,17 +153,17 @@ class VoxelWriter {
   explicit VoxelWriter(VoxelBits& bits) : bits_(bits) {}
   void set(const VoxelKey& k) {
     const BlockId id = block_id_of(k);
-    if (id != id_ || rows_ == nullptr) {
-      rows_ = bits_.get(id);
+    if (id != id_ || words_ == nullptr) {
+      words_ = bits_.get(id);
       id_ = id;
     }
-    rows_[row_of(k)] |= bit_of(k);
+    words_[word_of(k)] |= bit_of(k);
   }
 
  private:
   VoxelBits& bits_;
   BlockId id_ = 0;
-  std::uint64_t* rows_ = nullptr;
+  std::uint64_t* words_ = nullptr;
 };
 
 class VoxelReader {
@@ -119,17 +172,17 @@ class VoxelReader {
   bool test(const VoxelKey& k) {
     const BlockId id = block_id_of(k);
     if (id != id_ || !valid_) {
-      rows_ = bits_.find(id);
+      words_ = bits_.find(id);
       id_ = id;
       valid_ = true;
     }
-    return rows_ != nullptr && (rows_[row_of(k)] & bit_of(k)) != 0;
+    return words_ != nullptr && (words_[word_of(k)] & bit_of(k)) != 0;
   }
 
  private:
   const VoxelBits& bits_;
   BlockId id_ = 0;
-  const std::uint64_t* rows_ = nullptr;
+  const std::uint64_t* words_ = nullptr;
   bool valid_ = false;
 };
 

@@ -45,7 +45,9 @@ inline constexpr std::int32_t kHalfKeyRange = std::int32_t{1} << (kMapLevels - 2
 class VoxelGeometry {
  public:
   explicit VoxelGeometry(double resolution)
-      : resolution_(resolution), resolution_f_(static_cast<float>(resolution)) {}
+      : resolution_(resolution),
+        resolution_f_(static_cast<float>(resolution)),
+        half_extent_(std::ldexp(resolution, kMapLevels - 2)) {}
 
   double resolution() const noexcept { return resolution_; }
   // The voxel edge in the float the published ray caster receives (grid_size).
@@ -62,14 +64,14 @@ class VoxelGeometry {
   // Inside the published octree: -size < c < size per axis with size = 2^18 voxels (the root's
   // half extent). Non-finite coordinates are outside.
   bool in_range(const Vec3& p) const {
-    const double half = std::ldexp(resolution_, kMapLevels - 2);
-    const auto inside = [half](float c) { return -half <= c && c < half; };
+    const auto inside = [this](float c) { return -half_extent_ <= c && c < half_extent_; };
     return inside(p.x) && inside(p.y) && inside(p.z);
   }
 
  private:
   double resolution_;
   float resolution_f_;
+  double half_extent_;
 };
 
 }  // namespace dynbench::dufomap

@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "dufomap.hpp"
+#include "free_ray_tracer.hpp"
 #include "ray_cast.hpp"
 #include "void_extraction.hpp"
 #include "voxel_bits.hpp"
@@ -234,6 +235,36 @@ TEST(Traversal, TheHitBandIsTheSegmentInFrontOfTheGoal) {
   }
 }
 
+VoxelBits bits_of(const KeySet& keys);
+KeySet keys_of(const VoxelBits& bits);
+
+TEST(FreeRayTracer, VisitsWhatTheReferenceTraversalVisits) {
+  // The specialised tracer against cast_free_ray, on long rays through random hit voxels
+  // (crossing many blocks, both signs of every axis), for each compensation and passthrough.
+  const VoxelGeometry g(0.1);
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<float> pos(-40.0f, 40.0f);
+  std::uniform_int_distribution<int> cell(-400, 400), low(-30, 30);
+  KeySet hit_keys;
+  for (int i = 0; i < 200000; ++i) hit_keys.insert({cell(rng), cell(rng), low(rng)});
+  const VoxelBits hits = bits_of(hit_keys);
+  for (bool passthrough : {false, true}) {
+    for (int compensation : {0, 1, 2, 4}) {
+      const Vec3 sensor{pos(rng), pos(rng), 1.73f};
+      const FreeRayTracer tracer(g, sensor, 35.0f, compensation, passthrough);
+      VoxelBits fast;
+      KeySet reference;
+      for (int n = 0; n < 300; ++n) {
+        const Vec3 goal{pos(rng), pos(rng), pos(rng) * 0.05f};
+        tracer.trace(goal, hits, fast);
+        for (const VoxelKey& k : free_ray(g, sensor, goal, compensation, passthrough, hit_keys, 35.0f)) reference.insert(t(k));
+      }
+      EXPECT_EQ(keys_of(fast), reference) << "compensation " << compensation << " passthrough " << passthrough;
+      EXPECT_GT(reference.size(), 3000u);
+    }
+  }
+}
+
 VoxelBits bits_of(const KeySet& keys) {
   VoxelBits bits;
   for (const auto& [x, y, z] : keys) bits.set({x, y, z});
@@ -242,17 +273,7 @@ VoxelBits bits_of(const KeySet& keys) {
 
 KeySet keys_of(const VoxelBits& bits) {
   KeySet keys;
-  for (std::size_t b = 0; b < bits.block_count(); ++b) {
-    const BlockId id = bits.block_id(b);
-    for (std::size_t w = 0; w < kBlockWords; ++w) {
-      for (int i = 0; i < 64; ++i) {
-        if (bits.block(b)[w] >> i & 1) {
-          keys.insert({block_axis(id, 0) * 64 + i, block_axis(id, 1) * kBlockRowsY + static_cast<int>(w % kBlockRowsY),
-                       block_axis(id, 2) * kBlockRowsZ + static_cast<int>(w / kBlockRowsY)});
-        }
-      }
-    }
-  }
+  for_each_voxel(bits, [&keys](const VoxelKey& k) { keys.insert(t(k)); });
   return keys;
 }
 
@@ -272,19 +293,22 @@ KeySet extract(const KeySet& misses, const KeySet& hits, int radius, int threads
 }
 
 TEST(Erosion, AFreeCubeLosesItsSurfaceLayerPerVoxelOfDp) {
-  // 7^3 free voxels straddling block borders on all three axes (x 60..66, y 12..18, z -3..3).
-  const KeySet free_space = cube(60, 12, -3, 7);
+  // 7^3 free voxels straddling brick and block borders on all three axes (x 29..35, y 62..68,
+  // z -3..3).
+  const KeySet free_space = cube(29, 62, -3, 7);
   EXPECT_EQ(extract(free_space, {}, 0), free_space);
-  EXPECT_EQ(extract(free_space, {}, 1), cube(61, 13, -2, 5));
-  EXPECT_EQ(extract(free_space, {}, 2), cube(62, 14, -1, 3));
-  EXPECT_EQ(extract(free_space, {}, 3), cube(63, 15, 0, 1));
+  EXPECT_EQ(extract(free_space, {}, 1), cube(30, 63, -2, 5));
+  EXPECT_EQ(extract(free_space, {}, 2), cube(31, 64, -1, 3));
+  EXPECT_EQ(extract(free_space, {}, 3), cube(32, 65, 0, 1));
   EXPECT_TRUE(extract(free_space, {}, 4).empty());
   // A hit-band voxel is never void, but still counts as free for its neighbours.
-  KeySet inner = cube(61, 13, -2, 5);
-  inner.erase({63, 15, 0});
-  EXPECT_EQ(extract(free_space, {{63, 15, 0}}, 1), inner);
+  KeySet inner = cube(30, 63, -2, 5);
+  inner.erase({32, 65, 0});
+  EXPECT_EQ(extract(free_space, {{32, 65, 0}}, 1), inner);
   // Hits outside the free space change nothing.
-  EXPECT_EQ(extract(free_space, {{0, 0, 0}, {59, 12, -3}}, 1), cube(61, 13, -2, 5));
+  EXPECT_EQ(extract(free_space, {{0, 0, 0}, {28, 62, -3}}, 1), cube(30, 63, -2, 5));
+  // A 9^3 cube loses 4 layers at d_p = 4.
+  EXPECT_EQ(extract(cube(-5, -5, -5, 9), {}, 4), cube(-1, -1, -1, 1));
 }
 
 TEST(Erosion, MatchesABruteForceCubeTest) {
