@@ -179,6 +179,15 @@ std::vector<Vec3> DufoMap::ray_goals(const std::vector<Eigen::Vector3f>& points,
   return goals;
 }
 
+void DufoMap::collect(VoxelBits& into) {
+  if (thread_sets_.size() == 1) {
+    std::swap(into, thread_sets_.front());  // the old set's memory is reused next time
+    return;
+  }
+  into.clear();
+  for (const VoxelBits& set : thread_sets_) into.merge(set);
+}
+
 ScanStats DufoMap::integrate(const std::vector<Eigen::Vector3f>& points, const Eigen::Vector3d& sensor_pose) {
   ScanStats stats;
   stats.points = points.size();
@@ -205,8 +214,7 @@ ScanStats DufoMap::integrate(const std::vector<Eigen::Vector3f>& points, const E
       cast_hit_band(geometry_, sensor, goals[g], band, min_range, [&hit](const VoxelKey& k) { hit.set(k); });
     }
   });
-  hits_.clear();
-  for (const VoxelBits& set : thread_sets_) hits_.merge(set);
+  collect(hits_);
 
   const float max_distance = settings_.max_range < 0.0f ? std::numeric_limits<float>::max() : settings_.max_range;
   const int compensation = settings_.inflate_unknown_compensation ? settings_.inflate_unknown : 0;
@@ -216,20 +224,12 @@ ScanStats DufoMap::integrate(const std::vector<Eigen::Vector3f>& points, const E
     VoxelBits& mine = thread_sets_[static_cast<std::size_t>(thread)];
     for (std::size_t g = begin; g < end; ++g) tracer.trace(goals[g], hits_, mine);
   });
-  misses_.clear();
-  for (const VoxelBits& set : thread_sets_) misses_.merge(set);
+  collect(misses_);
 
   void_.clear();
   extractor_.extract(misses_, hits_, settings_.inflate_unknown, void_, threads_);
   seen_free_.merge(void_);
   return stats;
-}
-
-std::size_t DufoMap::memory_bytes() const {
-  std::size_t bytes = seen_free_.memory_bytes() + occupied_.memory_bytes() + hits_.memory_bytes() +
-                      misses_.memory_bytes() + void_.memory_bytes();
-  for (const VoxelBits& set : thread_sets_) bytes += set.memory_bytes();
-  return bytes;
 }
 
 void run_method(const RunArgs& args, const Params& params) {

@@ -47,7 +47,6 @@ Settings read_settings(const Params& params);
 // What one scan's integration did.
 struct ScanStats {
   std::size_t points = 0, integrated = 0, goals = 0;
-  std::size_t hit_voxels = 0, free_voxels = 0, void_voxels = 0;
   bool origin_in_range = true;
 };
 
@@ -67,10 +66,11 @@ class DufoMap {
   const Settings& settings() const noexcept { return settings_; }
   const VoxelGeometry& geometry() const noexcept { return geometry_; }
   std::size_t seen_free_count() const { return seen_free_.count(); }
-  std::size_t memory_bytes() const;
 
  private:
   std::vector<Vec3> ray_goals(const std::vector<Eigen::Vector3f>& points, const Vec3& sensor, ScanStats& stats);
+  // The union of the threads' sets.
+  void collect(VoxelBits& into);
 
   Settings settings_;
   VoxelGeometry geometry_;

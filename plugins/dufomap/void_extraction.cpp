@@ -136,8 +136,7 @@ void VoidExtractor::extract(const VoxelBits& misses, const VoxelBits& hits, int 
     first_.swap(second_);
   }
 
-  // The voxel itself: passed by a free ray and in no hit band. Into `out` in block order (out's
-  // blocks are created in an order fixed by the input).
+  // The voxel itself: passed by a free ray and in no hit band.
   for (std::int64_t b = 0; b < blocks; ++b) {
     const std::size_t base = static_cast<std::size_t>(b) * kBlockWords;
     const std::uint64_t* hit_words = hits.find(misses.block_id(static_cast<std::size_t>(b)));

@@ -100,9 +100,4 @@ std::size_t VoxelBits::count() const {
   return n;
 }
 
-std::size_t VoxelBits::memory_bytes() const noexcept {
-  return chunks_.size() * kChunkBlocks * kBlockWords * sizeof(std::uint64_t) +
-         table_keys_.size() * (sizeof(BlockId) + sizeof(std::uint32_t)) + ids_.capacity() * sizeof(BlockId);
-}
-
 }  // namespace dynbench::dufomap

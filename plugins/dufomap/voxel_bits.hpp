@@ -4,8 +4,9 @@
 // holds an 8^3 cube: a ray walking in any direction touches a new line every ~8 steps, not every
 // step (the published UFOMap grid has the same layout, at 64^3 per block).
 //
-// What a set holds never depends on the order of insertion, and no result iterates the hash
-// table: blocks are kept in creation order, which only the input order decides.
+// What a set holds never depends on the order of insertion. Blocks are kept in creation order
+// (which, for the union of several threads' sets, depends on which thread got which rays); no
+// output depends on that order, only on which voxels are set.
 #pragma once
 
 #include <array>
@@ -129,7 +130,6 @@ class VoxelBits {
   std::ptrdiff_t index_of(BlockId id) const;
 
   std::size_t count() const;  // voxels in the set
-  std::size_t memory_bytes() const noexcept;
 
  private:
   static constexpr std::size_t kChunkBlocks = 16;  // blocks are allocated in chunks: stable pointers
@@ -164,26 +164,6 @@ class VoxelWriter {
   VoxelBits& bits_;
   BlockId id_ = 0;
   std::uint64_t* words_ = nullptr;
-};
-
-class VoxelReader {
- public:
-  explicit VoxelReader(const VoxelBits& bits) : bits_(bits) {}
-  bool test(const VoxelKey& k) {
-    const BlockId id = block_id_of(k);
-    if (id != id_ || !valid_) {
-      words_ = bits_.find(id);
-      id_ = id;
-      valid_ = true;
-    }
-    return words_ != nullptr && (words_[word_of(k)] & bit_of(k)) != 0;
-  }
-
- private:
-  const VoxelBits& bits_;
-  BlockId id_ = 0;
-  const std::uint64_t* words_ = nullptr;
-  bool valid_ = false;
 };
 
 }  // namespace dynbench::dufomap
