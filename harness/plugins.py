@@ -37,6 +37,7 @@ BUILTIN_PLUGINS: tuple[str, ...] = (
     "dynbench.plugins.removert.plugin",
     "dynbench.plugins.beautymap.plugin",
     "dynbench.plugins.octomap.plugin",
+    "dynbench.plugins.dufomap.plugin",
     "dynbench.datasets.plugin",
     "dynbench.harness.user_methods",
 )

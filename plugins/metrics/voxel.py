@@ -28,10 +28,6 @@ from dynbench.harness.evaluation import EvalInputs
 _AXIS_BITS = 21
 #: Grids of at most this many cells are kept as dense bitmaps (128 MiB of bools), else sorted keys.
 _DENSE_CELLS = 1 << 27
-#: Points per piece where a pass over a whole cloud would otherwise need (N,) temporaries.
-_CHUNK = 1 << 21
-#: Boxes of at most this many cells get the voxel-number lookup (a bit per cell: 128 MiB at most).
-_RANK_CELLS = 1 << 30
 #: Distances within this of the match radius are decided again by the documented float64 formula,
 #: so the k-d tree's own rounding never decides a point on the radius.
 _RADIUS_BAND_M = 1e-9
@@ -82,76 +78,22 @@ class VoxelGrid:
     centroids: np.ndarray  # (V, 3) float32
     labels: np.ndarray  # (V,) uint8
     dims: tuple[int, int, int] = (0, 0, 0)
-    #: For a box of at most ``_RANK_CELLS`` cells: one bit per cell (occupied) packed in words, and
-    #: the occupied cells before each word, so a cell's voxel number is a lookup, not a search.
-    rank_words: np.ndarray | None = None
-    rank_before: np.ndarray | None = None
-
-    def find(self, columns: list[np.ndarray]) -> np.ndarray:
-        """The voxel number of each cell given by its axis indices (in range), -1 where unoccupied."""
-        if self.rank_words is not None:
-            cell = (columns[0] * self.dims[1] + columns[1]) * self.dims[2] + columns[2]
-            word = cell >> 6
-            below = (np.uint64(1) << (cell & 63).astype(np.uint64)) - np.uint64(1)
-            bits = self.rank_words[word]
-            occupied = (bits >> (cell & 63).astype(np.uint64)) & np.uint64(1)
-            rank = self.rank_before[word] + np.bitwise_count(bits & below).astype(np.int64)
-            return np.where(occupied.astype(bool), rank, -1)
-        wanted = self.pack(columns)
-        found = np.minimum(np.searchsorted(self.keys, wanted), len(self.keys) - 1)
-        return np.where(self.keys[found] == wanted, found, -1)
 
     def axis_indices(self, keys: np.ndarray) -> list[np.ndarray]:
         shifts = (self.bits[1] + self.bits[2], self.bits[2], 0)
         return [(keys >> shifts[a]) & ((1 << self.bits[a]) - 1) for a in range(3)]
 
-    def pack(self, columns: list[np.ndarray]) -> np.ndarray:
-        return (columns[0] << (self.bits[1] + self.bits[2])) | (columns[1] << self.bits[2]) | columns[2]
-
-
-def _segment_starts(sorted_keys: np.ndarray) -> np.ndarray:
-    first = np.ones(len(sorted_keys), dtype=bool)
-    np.not_equal(sorted_keys[1:], sorted_keys[:-1], out=first[1:])
-    return np.flatnonzero(first)
 
 
 def _centroids_and_labels(xyz: np.ndarray, labels: np.ndarray, rows: np.ndarray,
                           starts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Per run ``rows[starts[j]: starts[j + 1]]`` of ground-truth rows (a voxel): the float64
-    mean of its points rounded to float32 (PCL writes float32 centroids), and the label of the
-    point nearest to it (squared float64 distance of the float32 values; the first on a tie)."""
-    counts = np.diff(np.append(starts, len(rows)))
-    centroids = np.empty((len(starts), 3), dtype=np.float32)
-    points = np.take(xyz, rows, axis=0)  # one pass in voxel order; everything after reads it in sequence
-    point_labels = labels[rows]
-    voxel_labels = point_labels[starts]
-    single = counts == 1  # a lone point is its own centroid and label: most voxels of a sparse map
-    centroids[single] = np.take(points, starts[single], axis=0)
-    multi = np.flatnonzero(~single)
-    if len(multi) == 0:
-        return centroids, voxel_labels
-    multi_counts = counts[multi]
-    positions = np.repeat(starts[multi] - np.concatenate([[0], np.cumsum(multi_counts)[:-1]]), multi_counts)
-    positions += np.arange(len(positions))
-    sub_points = np.take(points, positions, axis=0)
-    sub_labels = point_labels[positions]
-    del points, point_labels
-    sub_starts = np.concatenate([[0], np.cumsum(multi_counts)[:-1]])
-    d2 = np.zeros(len(sub_points), dtype=np.float64)
-    for axis in range(3):
-        column = sub_points[:, axis].astype(np.float64)
-        mean = (np.add.reduceat(column, sub_starts) / multi_counts).astype(np.float32)
-        centroids[multi, axis] = mean
-        column -= np.repeat(mean.astype(np.float64), multi_counts)
-        d2 += column * column
-    nearest = np.minimum.reduceat(d2, sub_starts)
-    candidates = np.where(d2 == np.repeat(nearest, multi_counts), np.arange(len(d2)), len(d2))
-    voxel_labels[multi] = sub_labels[np.minimum.reduceat(candidates, sub_starts)]
-    return centroids, voxel_labels
+    """Per run ``rows[starts[j]: starts[j + 1]]`` of ground-truth rows (a voxel): the mean of its
+    points (summed in float64 in run order) rounded to float32 (PCL writes float32 centroids), and
+    the label of the point nearest to it (squared float64 distance of the float32 values; the
+    first on a tie). Compiled: ``harness/kernels/voxel_grid.cpp``."""
+    from dynbench.harness import kernels
 
-
-def _index_dtype(n: int):
-    return np.int32 if n < 2**31 else np.int64
+    return kernels.centroids_and_labels(xyz, labels, rows, starts)
 
 
 def pcl_voxel_grid(xyz: np.ndarray, labels: np.ndarray, voxel_m: float) -> VoxelGrid:
@@ -168,44 +110,12 @@ def pcl_voxel_grid(xyz: np.ndarray, labels: np.ndarray, voxel_m: float) -> Voxel
     bits = tuple(max(1, (d - 1).bit_length()) for d in dims)
     if sum(bits) > 63:
         raise ValueError("the cloud spans more voxels than one int64 key holds")
-    row_bits = max(1, int(n).bit_length())
-    composite = sum(bits) + row_bits <= 63
-    keys = np.zeros(n, dtype=np.int64)
-    index = np.empty(n, dtype=np.int64)
-    product = np.empty(n, dtype=np.float32)
-    shifts = (bits[1] + bits[2], bits[2], 0)
-    for axis in range(3):
-        _pcl_axis(xyz[:, axis], voxel_m, product, index)
-        index -= low[axis]
-        index <<= shifts[axis] + (row_bits if composite else 0)
-        keys |= index
-    del index, product
-    if composite:
-        # One sort of (key, row) packed together: several times faster than a stable argsort.
-        keys |= np.arange(n, dtype=np.int64)
-        keys.sort()
-        order = (keys & ((1 << row_bits) - 1)).astype(_index_dtype(n))
-        keys >>= row_bits
-    else:
-        order = np.argsort(keys, kind="stable").astype(_index_dtype(n))
-        keys = keys[order]
-    starts = _segment_starts(keys).astype(_index_dtype(n))
-    voxel_keys = keys[starts]
-    del keys
-    counts = np.diff(np.append(starts, n)).astype(_index_dtype(n))
-    centroids, voxel_labels = _centroids_and_labels(xyz, labels, order, starts)
-    dims_t = (dims[0], dims[1], dims[2])
-    cells = dims[0] * dims[1] * dims[2]
-    if cells > _RANK_CELLS:
-        return VoxelGrid(order, starts, counts, voxel_keys, bits, centroids, voxel_labels, dims_t)
-    axes = VoxelGrid(order, starts, counts, voxel_keys, bits, centroids, voxel_labels, dims_t).axis_indices(voxel_keys)
-    occupied = np.zeros(-(-cells // 64) * 64, dtype=bool)
-    occupied[(axes[0] * dims[1] + axes[1]) * dims[2] + axes[2]] = True
-    del axes
-    words = np.packbits(occupied, bitorder="little").view(np.uint64)
-    del occupied
-    before = np.concatenate([[0], np.cumsum(np.bitwise_count(words), dtype=np.int64)[:-1]])
-    return VoxelGrid(order, starts, counts, voxel_keys, bits, centroids, voxel_labels, dims_t, words, before)
+    from dynbench.harness import kernels
+
+    order, starts, voxel_keys, centroids, voxel_labels = kernels.pcl_voxel_grid(
+        xyz, labels, np.float32(voxel_m), np.array(low, np.int64), bits)
+    counts = np.diff(np.append(starts, n)).astype(np.int32)
+    return VoxelGrid(order, starts, counts, voxel_keys, bits, centroids, voxel_labels, (dims[0], dims[1], dims[2]))
 
 
 # Row gathers use np.take(axis=0): numpy's fancy indexing of an (N, 3) array is 2-3x slower.
@@ -213,11 +123,6 @@ def _distances(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Row-wise Euclidean distance of float32 points, in float64, squares summed x, y, z."""
     diff = np.asarray(a, np.float64) - np.asarray(b, np.float64)
     return np.sqrt(diff[:, 0] * diff[:, 0] + diff[:, 1] * diff[:, 1] + diff[:, 2] * diff[:, 2])
-
-
-_NEIGHBOURS = np.array([(dx, dy, dz) for dx in (-1, 0, 1) for dy in (-1, 0, 1) for dz in (-1, 0, 1)], np.int64)
-#: Touched voxels matched at once (27 candidates each): bounds the temporaries to ~100 MB.
-_MATCH_CHUNK = 200_000
 
 
 @dataclass(frozen=True)
@@ -247,42 +152,6 @@ class Estimate:
         slot, is_changed = self._slots(voxels)
         out[is_changed] = self.labels[slot[is_changed]]
         return out
-
-
-def _nearest_in_neighbourhood(estimate: Estimate, voxels: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """For each voxel of ``voxels``, the distance to the nearest estimate centroid in its 27
-    neighbouring voxels and that voxel (the lowest on a tie; ``inf, -1`` when there is none).
-
-    Exact for any match radius below the voxel size: an estimate centroid lies in the closed cube
-    of its voxel, so one closer than a voxel is in a neighbouring voxel."""
-    grid, present = estimate.grid, estimate.present
-    distance = np.full(len(voxels), np.inf)
-    partner = np.full(len(voxels), -1, dtype=np.int64)
-    limits = grid.dims
-    for lo in range(0, len(voxels), _MATCH_CHUNK):
-        chunk = voxels[lo: lo + _MATCH_CHUNK]
-        axes = grid.axis_indices(grid.keys[chunk])
-        best_d = np.full(len(chunk), np.inf)
-        best_j = np.full(len(chunk), len(grid.keys), dtype=np.int64)
-        queries = np.take(grid.centroids, chunk, axis=0)
-        for offset in _NEIGHBOURS:
-            moved = [axes[a] + offset[a] for a in range(3)]
-            valid = np.ones(len(chunk), dtype=bool)
-            for a in range(3):
-                valid &= (moved[a] >= 0) & (moved[a] < limits[a])
-            rows = np.flatnonzero(valid)
-            found = grid.find([m[rows] for m in moved])
-            hit = found >= 0
-            hit[hit] = present[found[hit]]
-            rows, found = rows[hit], found[hit]
-            d = _distances(np.take(queries, rows, axis=0), estimate.centroids_of(found))
-            better = (d < best_d[rows]) | ((d == best_d[rows]) & (found < best_j[rows]))
-            best_d[rows[better]] = d[better]
-            best_j[rows[better]] = found[better]
-        has = np.isfinite(best_d)
-        distance[lo: lo + len(chunk)][has] = best_d[has]
-        partner[lo: lo + len(chunk)][has] = best_j[has]
-    return distance, partner
 
 
 def _nearest(targets: np.ndarray, queries: np.ndarray, reach: float) -> tuple[np.ndarray, np.ndarray]:
@@ -332,6 +201,31 @@ def evaluate_voxel_prpr(inputs: EvalInputs, voxel_m: float, match_distance_m: fl
     gt_dynamic_voxel = grid.labels == 1
     static_total = int(np.count_nonzero(~gt_dynamic_voxel))
     dynamic_total = len(grid.labels) - static_total
+    if match_distance_m < voxel_m:
+        # A nearer estimate centroid than a voxel lies in one of the 27 voxels around (it is in the
+        # closed cube of its own): the compiled neighbourhood match.
+        from dynbench.harness import kernels
+
+        static_preserved, dynamic_preserved, estimate_voxels = kernels.voxel_prpr_match(
+            inputs.gt_xyz, gt_labels, grid.order, grid.starts, grid.keys, grid.centroids, grid.labels, grid.bits,
+            grid.dims, inputs.kept(transfer_distance_m), match_distance_m)
+    else:
+        static_preserved, dynamic_preserved, estimate_voxels = _match_by_tree(
+            inputs, grid, match_distance_m, transfer_distance_m)
+    return {
+        **percent_scores(static_preserved, static_total, dynamic_preserved, dynamic_total),
+        "static_voxels": static_total,
+        "dynamic_voxels": dynamic_total,
+        "static_preserved": static_preserved,
+        "dynamic_preserved": dynamic_preserved,
+        "estimate_voxels": estimate_voxels,
+    }
+
+
+def _match_by_tree(inputs: EvalInputs, grid: VoxelGrid, match_distance_m: float,
+                   transfer_distance_m: float) -> tuple[int, int, int]:
+    """The same match as the compiled one, for a match radius of a voxel or more (a k-d tree)."""
+    gt_labels = inputs.gt_labels
     kept_sorted = inputs.kept(transfer_distance_m)[grid.order]
     kept_counts = np.add.reduceat(kept_sorted, grid.starts, dtype=np.int64) if len(grid.starts) else np.zeros(0, np.int64)
     untouched = kept_counts == grid.counts
@@ -352,25 +246,15 @@ def evaluate_voxel_prpr(inputs: EvalInputs, voxel_m: float, match_distance_m: fl
     # Untouched voxels match themselves at distance 0; the rest look for their nearest estimate.
     same_class = untouched.copy()
     pending = np.flatnonzero(~untouched)
-    if match_distance_m < voxel_m:
-        distance, partner = _nearest_in_neighbourhood(estimate, pending)
-    else:
-        est_index = np.flatnonzero(present)
-        distance, nearest = _nearest(estimate.centroids_of(est_index), np.take(grid.centroids, pending, axis=0),
-                                     match_distance_m + 1e-6)
-        partner = np.where(nearest >= 0, est_index[np.maximum(nearest, 0)], -1)
+    est_index = np.flatnonzero(present)
+    distance, nearest = _nearest(estimate.centroids_of(est_index), np.take(grid.centroids, pending, axis=0),
+                                 match_distance_m + 1e-6)
+    partner = np.where(nearest >= 0, est_index[np.maximum(nearest, 0)], -1)
     matched = distance < match_distance_m
     same_class[pending[matched]] = estimate.labels_of(partner[matched]) == grid.labels[pending[matched]]
-    static_preserved = int(np.count_nonzero(same_class & ~gt_dynamic_voxel))
-    dynamic_preserved = int(np.count_nonzero(same_class & gt_dynamic_voxel))
-    return {
-        **percent_scores(static_preserved, static_total, dynamic_preserved, dynamic_total),
-        "static_voxels": static_total,
-        "dynamic_voxels": dynamic_total,
-        "static_preserved": static_preserved,
-        "dynamic_preserved": dynamic_preserved,
-        "estimate_voxels": int(np.count_nonzero(present)),
-    }
+    gt_dynamic_voxel = grid.labels == 1
+    return (int(np.count_nonzero(same_class & ~gt_dynamic_voxel)), int(np.count_nonzero(same_class & gt_dynamic_voxel)),
+            int(np.count_nonzero(present)))
 
 
 # -- FreeDOM's strict voxel sets ---------------------------------------------------------------------
@@ -436,13 +320,12 @@ def strict_voxel_sets(xyz: np.ndarray, labels: np.ndarray, voxel_m: float) -> Vo
         raise ValueError("the ground truth spans more voxels than the packed keys hold (2^21 per axis)")
     empty = VoxelSets(low, dims, np.zeros(0), np.zeros(0), dense)
     if dense:
+        from dynbench.harness import kernels
+
         static = np.zeros(int(np.prod(dims)), dtype=bool)
         dynamic = np.zeros(int(np.prod(dims)), dtype=bool)
-        for lo in range(0, len(xyz), _CHUNK):  # in pieces: the temporaries stay small
-            flat = empty.flat(xyz[lo: lo + _CHUNK], voxel_m)
-            is_static = labels[lo: lo + _CHUNK] == 0
-            static[flat[is_static]] = True
-            dynamic[flat[~is_static]] = True
+        kernels.mark_freedom_voxels(xyz, voxel_m, low, dims, static, labels, want_dynamic=False)
+        kernels.mark_freedom_voxels(xyz, voxel_m, low, dims, dynamic, labels, want_dynamic=True)
         dynamic &= ~static
     else:
         flat = empty.flat(xyz, voxel_m)
@@ -457,9 +340,10 @@ def evaluate_strict_voxel(inputs: EvalInputs, voxel_m: float) -> dict[str, Any]:
                          lambda: strict_voxel_sets(inputs.gt_xyz, inputs.gt_labels, voxel_m))
     points = inputs.output_points()
     if sets.dense:
+        from dynbench.harness import kernels
+
         occupied = np.zeros(len(sets.static), dtype=bool)
-        for lo in range(0, len(points), _CHUNK):
-            occupied[sets.flat(points[lo: lo + _CHUNK], voxel_m)] = True
+        kernels.mark_freedom_voxels(points, voxel_m, sets.low, sets.dims, occupied)
         static_total, dynamic_total = int(np.count_nonzero(sets.static)), int(np.count_nonzero(sets.dynamic))
         static_preserved = int(np.count_nonzero(occupied & sets.static))
         dynamic_preserved = int(np.count_nonzero(occupied & sets.dynamic))
