@@ -1,7 +1,7 @@
 """Fidelity: each reference method against its published build's verdict on every ground-truth point.
 
 The fixtures (tests/data/fidelity, README there) were run by the published builds of the DynamicMap
-benchmark; ``published.npz`` holds those builds' verdicts. The end-to-end test runs dynbench's five
+benchmark; ``published.npz`` holds those builds' verdicts. The end-to-end test runs dynbench's seven
 reference methods with their default parameters (the preset matching the published run's
 configuration file where it used another one) on all four fixtures, as ``dynbench fidelity`` does.
 """
