@@ -12,35 +12,12 @@ the measured numbers.
 
 from __future__ import annotations
 
-import numpy as np
 import pytest
 
-from dynbench.adapters.run import run_method
-from dynbench.harness.evaluation import evaluate
-from dynbench.harness.registry import get_registry
-
-from reference_workload import full_scale  # noqa: F401  (the fixture)
+from reference_workload import bench_method_run, full_scale  # noqa: F401  (the fixture)
 
 
 @pytest.mark.slow
-def test_bench_beautymap(benchmark, full_scale):  # noqa: F811
-    spec = get_registry().methods["beautymap"]
-    runs = []
-
-    def once(tmp=full_scale.parent):
-        out = tmp / f"beautymap-out{len(runs)}"
-        run = run_method(spec, full_scale, out)
-        assert run.ok, run.log_tail
-        runs.append((run, out))
-
-    benchmark.pedantic(once, rounds=1, iterations=1)
-    run, out = runs[-1]
-    rows = (out / "timings.csv").read_text().splitlines()[1:]
-    seconds = np.array([float(r.split(",")[1]) for r in rows])
-    scores = evaluate(full_scale, out / "cleaned_map.pcd")["pointwise"]
-    print(
-        f"\nbeautymap: runtime/frame {seconds.mean():.4f} +- {seconds.std():.4f} s over {seconds.size} frames; "
-        f"process wall {run.process.wall_s:.2f} s; peak memory {run.process.max_rss_bytes / 2**20:.0f} MiB; "
-        f"SA {scores['SA']:.2f} DA {scores['DA']:.2f}"
-    )
+def test_bench_beautymap(benchmark, full_scale, tmp_path):  # noqa: F811
+    seconds = bench_method_run(benchmark, "beautymap", full_scale, tmp_path, digits=4)
     assert seconds.size == 30

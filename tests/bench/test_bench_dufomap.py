@@ -10,36 +10,13 @@ measured on the 2-core development machine.
 
 from __future__ import annotations
 
-import numpy as np
 import pytest
 
-from dynbench.adapters.run import run_method
-from dynbench.harness.evaluation import evaluate
-from dynbench.harness.registry import get_registry
-
-from reference_workload import full_scale  # noqa: F401  (the fixture)
+from reference_workload import bench_method_run, full_scale  # noqa: F401  (the fixture)
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("preset", [None, "online"])
 def test_bench_dufomap(benchmark, full_scale, tmp_path, preset):
-    spec = get_registry().methods["dufomap"]
-    runs = []
-
-    def once():
-        out = tmp_path / f"out{len(runs)}"
-        run = run_method(spec, full_scale, out, preset=preset)
-        assert run.ok, run.log_tail
-        runs.append((run, out))
-
-    benchmark.pedantic(once, rounds=1, iterations=1)
-    run, out = runs[-1]
-    rows = (out / "timings.csv").read_text().splitlines()[1:]
-    seconds = np.array([float(r.split(",")[1]) for r in rows])
-    scores = evaluate(full_scale, out / "cleaned_map.pcd")["pointwise"]
-    print(
-        f"\ndufomap ({preset or 'default'}): runtime/frame {seconds.mean():.3f} +- {seconds.std():.3f} s over "
-        f"{seconds.size} frames; process wall {run.process.wall_s:.1f} s; "
-        f"peak memory {run.process.max_rss_bytes / 2**20:.0f} MiB; SA {scores['SA']:.2f} DA {scores['DA']:.2f}"
-    )
+    seconds = bench_method_run(benchmark, "dufomap", full_scale, tmp_path, preset=preset)
     assert seconds.size == 30
