@@ -1,5 +1,5 @@
-// The C entry points the Python harness calls through ctypes (dynbench/harness/kernels/__init__.py). Each
-// returns 0 on success, else writes a message into `error` (NUL-terminated, truncated to
+// The C entry points the Python harness calls through ctypes (harness/kernels/__init__.py).
+// Each returns 0 on success, else writes a message into `error` (NUL-terminated, truncated to
 // `error_size`) and returns 1: no C++ exception ever crosses into Python.
 #include <algorithm>
 #include <cstring>
