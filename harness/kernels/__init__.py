@@ -113,7 +113,8 @@ def removed_by_cleaned_map(gt_xyz: np.ndarray, output_xyz: np.ndarray, threshold
     rule of :mod:`dynbench.harness.transfer` (which documents it)."""
     gt, output = _points(gt_xyz), _points(output_xyz)
     removed = np.empty(len(gt), dtype=np.uint8)
-    _call("dynbench_removed_by_cleaned_map", gt, len(gt), output, len(output), float(threshold), kernel_threads(), removed)
+    _call("dynbench_removed_by_cleaned_map", gt, len(gt), output, len(output), float(threshold), kernel_threads(),
+          removed)
     return removed.view(bool)
 
 
@@ -174,7 +175,9 @@ def voxel_prpr_match(xyz: np.ndarray, labels: np.ndarray, order: np.ndarray, sta
     grid from :func:`pcl_voxel_grid`, for a match radius below the voxel; see
     ``harness/kernels/voxel_grid.hpp``."""
     cloud = _points(xyz)
-    if not (len(order) == len(kept) == len(labels) == len(cloud)) or not (len(starts) == len(keys) == len(voxel_labels) == len(centroids)):
+    per_point = len(order) == len(kept) == len(labels) == len(cloud)
+    per_voxel = len(starts) == len(keys) == len(voxel_labels) == len(centroids)
+    if not (per_point and per_voxel):
         raise ValueError("the grid, the labels and the kept flags must all be of this cloud")
     counts = np.zeros(3, np.int64)
     _call("dynbench_voxel_prpr_match", cloud, len(cloud), np.ascontiguousarray(labels, np.uint8),
