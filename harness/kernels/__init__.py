@@ -57,7 +57,8 @@ def _library() -> ctypes.CDLL:
     uint8s = np.ctypeslib.ndpointer(np.uint8, flags="C_CONTIGUOUS")
     lib.dynbench_pcl_voxel_grid_build.argtypes = [
         points, ctypes.c_size_t, uint8s, ctypes.c_float, int64s, np.ctypeslib.ndpointer(np.intc, flags="C_CONTIGUOUS"),
-        ctypes.c_uint, ctypes.POINTER(ctypes.c_void_p), ctypes.POINTER(ctypes.c_size_t), ctypes.c_char_p, ctypes.c_size_t,
+        ctypes.c_uint, ctypes.POINTER(ctypes.c_void_p), ctypes.POINTER(ctypes.c_size_t), ctypes.c_char_p,
+        ctypes.c_size_t,
     ]
     lib.dynbench_pcl_voxel_grid_build.restype = ctypes.c_int
     lib.dynbench_pcl_voxel_grid_take.argtypes = [ctypes.c_void_p, int32s, int32s, int64s, points, uint8s]
