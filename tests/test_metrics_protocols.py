@@ -18,8 +18,8 @@ from dynbench.plugins.metrics.voxel import (
     erasor_match_distance,
     evaluate_strict_voxel,
     evaluate_voxel_prpr,
-    freedom_voxel_indices,
-    pcl_voxel_indices,
+    pcl_voxel_grid,
+    strict_voxel_sets,
 )
 
 V = 0.2
@@ -159,17 +159,45 @@ def test_voxel_prpr_dense_voxels_and_a_cleaned_map():
     assert counts_of(result) == ref_voxel_prpr(gt, labels, inputs.kept(0.05))
 
 
-def test_voxel_indices_follow_pcl_float32_and_freedom_float64():
+def _face_points() -> np.ndarray:
+    """Coordinates on multiples of the 0.2 m voxel and one float either side of them."""
     rng = np.random.default_rng(7)
     values = (rng.integers(-30, 30, 400) * 0.1).astype(np.float32)
     values = np.concatenate([values, np.nextafter(values, np.float32(np.inf)), np.nextafter(values, np.float32(-np.inf))])
-    xyz = np.stack([values, values[::-1], np.roll(values, 5)], axis=1)
-    assert [tuple(r) for r in pcl_voxel_indices(xyz, V)] == [ref_pcl_index(p) for p in xyz]
-    assert [tuple(r) for r in freedom_voxel_indices(xyz, V)] == [ref_freedom_index(p) for p in xyz]
-    # The two rules differ on some of these face points (the product rounded in float32 or not).
-    assert (pcl_voxel_indices(xyz, V) != freedom_voxel_indices(xyz, V)).any()
-    # A point exactly on a face belongs to the voxel above it (floor: the lower face is inside).
-    assert tuple(pcl_voxel_indices(np.float32([[0.2, 0.4, 0.0]]), V)[0]) == (1, 2, 0)
+    return np.stack([values, values[::-1], np.roll(values, 5)], axis=1)
+
+
+def test_voxel_prpr_groups_points_by_pcl_float32_voxel_index():
+    """The compiled grid puts two points in one voxel exactly when the float32 reference index
+    agrees, points on faces included (floor: a face belongs to the voxel above it)."""
+    xyz = np.vstack([_face_points(), np.float32([[0.2, 0.4, 0.0], [0.39, 0.59, 0.19], [0.19, 0.4, 0.0]])])
+    grid = pcl_voxel_grid(xyz, np.zeros(len(xyz), np.uint8), V)
+    voxel_of = np.repeat(np.arange(len(grid.starts)), grid.counts)[np.argsort(grid.order)]
+    reference = [ref_pcl_index(p) for p in xyz]
+    assert len(set(zip(voxel_of.tolist(), reference))) == len(set(reference)) == len(grid.starts)
+    assert voxel_of[-3] == voxel_of[-2] != voxel_of[-1]  # (1, 2, 0) twice, then (0, 2, 0)
+    # The data has points the two protocols' rules (float32 product or float64) put apart.
+    assert reference != [ref_freedom_index(p) for p in xyz]
+
+
+@pytest.mark.parametrize("dense", [True, False])
+def test_strict_voxel_marks_the_freedom_float64_voxel_of_every_point(dense, monkeypatch):
+    import dynbench.plugins.metrics.voxel as voxel
+
+    if not dense:
+        monkeypatch.setattr(voxel, "_DENSE_CELLS", 0)
+    xyz = _face_points()
+    sets = strict_voxel_sets(xyz, np.zeros(len(xyz), np.uint8), V)
+    assert sets.dense == dense
+    cells = np.array([ref_freedom_index(p) for p in xyz], np.int64) - sets.low
+    if dense:
+        expected = np.zeros(int(np.prod(sets.dims)), bool)
+        expected[(cells[:, 0] * sets.dims[1] + cells[:, 1]) * sets.dims[2] + cells[:, 2]] = True
+        np.testing.assert_array_equal(sets.static, expected)
+    else:
+        packed = (cells[:, 0] << 2 * voxel._AXIS_BITS) | (cells[:, 1] << voxel._AXIS_BITS) | cells[:, 2]
+        np.testing.assert_array_equal(sets.static, np.unique(packed))
+    assert not np.any(sets.dynamic)
 
 
 def test_voxel_prpr_match_is_strictly_closer_than_the_radius():

@@ -45,25 +45,7 @@ def percent_scores(static_preserved: int, static_total: int, dynamic_preserved: 
     return {"PR": pr, "RR": rr, "F1": f1}
 
 
-# -- PCL VoxelGrid voxel indices and ERASOR's label-preserving centroids ---------------------------
-def _pcl_axis(column: np.ndarray, voxel_m: float, product: np.ndarray, out: np.ndarray) -> np.ndarray:
-    """PCL's VoxelGrid index along one axis: ``floor(p * (1 / leaf))``, all in float32 (the leaf
-    and its inverse are float32 there); ``product`` is float32 scratch, ``out`` int64."""
-    np.multiply(column, np.float32(1.0) / np.float32(voxel_m), out=product, dtype=np.float32)
-    np.floor(product, out=product)
-    out[...] = product
-    return out
-
-
-def pcl_voxel_indices(xyz: np.ndarray, voxel_m: float) -> np.ndarray:
-    """(N, 3) int64 PCL voxel indices, the grid of ``voxel_prpr``."""
-    out = np.empty((len(xyz), 3), dtype=np.int64)
-    product, index = np.empty(len(xyz), np.float32), np.empty(len(xyz), np.int64)
-    for axis in range(3):
-        out[:, axis] = _pcl_axis(xyz[:, axis], voxel_m, product, index)
-    return out
-
-
+# -- PCL VoxelGrid voxels (the index rule is the kernel's: harness/kernels/voxel_grid.hpp) ---------
 @dataclass(frozen=True)
 class VoxelGrid:
     """The ground truth grouped by PCL voxel. ``order`` lists the points sorted by voxel key and,
@@ -78,11 +60,6 @@ class VoxelGrid:
     centroids: np.ndarray  # (V, 3) float32
     labels: np.ndarray  # (V,) uint8
     dims: tuple[int, int, int] = (0, 0, 0)
-
-    def axis_indices(self, keys: np.ndarray) -> list[np.ndarray]:
-        shifts = (self.bits[1] + self.bits[2], self.bits[2], 0)
-        return [(keys >> shifts[a]) & ((1 << self.bits[a]) - 1) for a in range(3)]
-
 
 
 def _centroids_and_labels(xyz: np.ndarray, labels: np.ndarray, rows: np.ndarray,
@@ -264,15 +241,6 @@ def _freedom_axis(column: np.ndarray, voxel_m: float, product: np.ndarray, out: 
     np.multiply(column, 1.0 / float(voxel_m), out=product, dtype=np.float64)
     np.floor(product, out=product)
     out[...] = product
-    return out
-
-
-def freedom_voxel_indices(xyz: np.ndarray, voxel_m: float) -> np.ndarray:
-    """(N, 3) int64 FreeDOM voxel indices, the grid of ``strict_voxel``."""
-    out = np.empty((len(xyz), 3), dtype=np.int64)
-    product, index = np.empty(len(xyz), np.float64), np.empty(len(xyz), np.int64)
-    for axis in range(3):
-        out[:, axis] = _freedom_axis(xyz[:, axis], voxel_m, product, index)
     return out
 
 
