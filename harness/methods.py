@@ -102,6 +102,12 @@ _COERCERS = {
 }
 
 
+def native_command(binary: str) -> tuple[str, ...]:
+    """The command of a native method built with dynbench: every such binary takes the sequence,
+    the parameters file and the output folder (``dynbench::run_main``, docs/native.md)."""
+    return (f"{{bin}}/{binary}", "{seq}", "{params}", "{out}")
+
+
 @dataclass(frozen=True)
 class MethodSpec:
     """A method the harness can run.

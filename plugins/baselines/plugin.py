@@ -3,13 +3,13 @@
 from __future__ import annotations
 
 from dynbench import hookimpl
-from dynbench.harness.methods import MethodSpec
+from dynbench.harness.methods import MethodSpec, native_command
 
 KEEP_ALL = MethodSpec(
     name="keep_all",
     version="1",
     description="Keeps every point: SA = 100, DA = 0. The floor every method must beat.",
-    command=("{bin}/dynbench_keep_all", "{seq}", "{params}", "{out}"),
+    command=native_command("dynbench_keep_all"),
     offline=False,
     output="cleaned_map",
     # Its SA of 100 is trivially the best; bolding it in a table would mislead.

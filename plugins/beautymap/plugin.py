@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from dynbench import hookimpl
-from dynbench.harness.methods import MethodSpec, Parameter
+from dynbench.harness.methods import MethodSpec, Parameter, native_command
 
 # Defaults: the published build (MKJia/BeautyMap 98bce4a): main.py's command-line defaults (the
 # first three, Table II's count) and lib/bee_tree.py's constants (fixed there, not counted).
@@ -30,7 +30,7 @@ BEAUTYMAP = MethodSpec(
     name="beautymap",
     version="1",
     description="BeautyMap (Jia et al. 2024): binary-encoded column matrices; map bins a scan sees empty are removed, with static restoration and a fine ground split.",
-    command=("{bin}/dynbench_beautymap", "{seq}", "{params}", "{out}"),
+    command=native_command("dynbench_beautymap"),
     parameters=PARAMETERS,
     offline=True,
     output="cleaned_map",

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from dynbench import hookimpl
-from dynbench.harness.methods import MethodSpec, Parameter
+from dynbench.harness.methods import MethodSpec, Parameter, native_command
 
 # Defaults: assets/config.toml of KTH-RPL/dufomap 4f1cdbf, the file the DynamicMap benchmark's
 # build runs with. The paper's three parameters (v, d_p, d_s) are the tunable ones; the file's
@@ -34,7 +34,7 @@ DUFOMAP = MethodSpec(
     name="dufomap",
     version="1",
     description="DUFOMap (Duberg et al. 2024): void regions by ray casting; points ever inside a void voxel are removed.",
-    command=("{bin}/dynbench_dufomap", "{seq}", "{params}", "{out}"),
+    command=native_command("dynbench_dufomap"),
     parameters=PARAMETERS,
     offline=False,
     output="cleaned_map",

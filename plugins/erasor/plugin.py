@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from dynbench import hookimpl
-from dynbench.harness.methods import MethodSpec, Parameter
+from dynbench.harness.methods import MethodSpec, Parameter, native_command
 
 # Defaults: the published build (Kin-Zhang/ERASOR ae5f624) with its KITTI configuration
 # config/seq_00.yaml; num_lowest_pts, absent there, is the build's own default 5. 18 tunable
@@ -59,7 +59,7 @@ ERASOR = MethodSpec(
     name="erasor",
     version="1",
     description="ERASOR (Lim et al. 2021): scan ratio test of pseudo-occupancy in polar bins, R-GPF restores ground.",
-    command=("{bin}/dynbench_erasor", "{seq}", "{params}", "{out}"),
+    command=native_command("dynbench_erasor"),
     parameters=PARAMETERS,
     offline=True,
     output="cleaned_map",

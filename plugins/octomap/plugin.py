@@ -7,7 +7,7 @@ benchmark's defaults. The native binaries are built from plugins/octomap/ (docs/
 from __future__ import annotations
 
 from dynbench import hookimpl
-from dynbench.harness.methods import MethodSpec, Parameter
+from dynbench.harness.methods import MethodSpec, Parameter, native_command
 
 VERSION = "2"
 
@@ -91,7 +91,7 @@ OCTOMAP_GF_PRESETS = {
 OCTOMAP = MethodSpec(
     name="octomap",
     description="Octomap occupancy mapping (Hornung et al.): points in occupied voxels are kept.",
-    command=("{bin}/dynbench_octomap", "{seq}", "{params}", "{out}"),
+    command=native_command("dynbench_octomap"),
     parameters=OCTOMAP_PARAMETERS + (UPDATE_RULE, PARAMETER_PRECISION) + SETTING_PARAMETERS,
     presets=OCTOMAP_PRESETS,
     **_COMMON,
@@ -100,7 +100,7 @@ OCTOMAP = MethodSpec(
 OCTOMAP_G = MethodSpec(
     name="octomap_g",
     description="Octomap w G: RANSAC ground points only clear space and are always kept.",
-    command=("{bin}/dynbench_octomap_g", "{seq}", "{params}", "{out}"),
+    command=native_command("dynbench_octomap_g"),
     parameters=OCTOMAP_PARAMETERS + GROUND_PARAMETERS + (UPDATE_RULE, PARAMETER_PRECISION, GROUND_METHOD) + SETTING_PARAMETERS
     + GROUND_SETTING_PARAMETERS,
     presets=OCTOMAP_G_PRESETS,
@@ -110,7 +110,7 @@ OCTOMAP_G = MethodSpec(
 OCTOMAP_GF = MethodSpec(
     name="octomap_gf",
     description="Octomap w GF: statistical outlier removal, then Octomap w G; dropped noise is removed.",
-    command=("{bin}/dynbench_octomap_gf", "{seq}", "{params}", "{out}"),
+    command=native_command("dynbench_octomap_gf"),
     parameters=OCTOMAP_PARAMETERS + GROUND_PARAMETERS + FILTER_PARAMETERS
     + (UPDATE_RULE, PARAMETER_PRECISION, GROUND_METHOD, SOR_PARAMETERS) + SETTING_PARAMETERS + GROUND_SETTING_PARAMETERS,
     presets=OCTOMAP_GF_PRESETS,

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from dynbench import hookimpl
-from dynbench.harness.methods import MethodSpec, Parameter
+from dynbench.harness.methods import MethodSpec, Parameter, native_command
 
 # Defaults: what the DynamicMap benchmark's build (Kin-Zhang/removert eb10a37, run with
 # config/params_kitti.yaml) does. It reads only sequence_vfov, sequence_hfov and
@@ -44,7 +44,7 @@ REMOVERT = MethodSpec(
     name="removert",
     version="2",
     description="Removert (Kim and Kim 2020): multi-resolution range images; map points the scan sees through are removed.",
-    command=("{bin}/dynbench_removert", "{seq}", "{params}", "{out}"),
+    command=native_command("dynbench_removert"),
     parameters=PARAMETERS,
     offline=True,
     output="cleaned_map",
